@@ -1,0 +1,64 @@
+cmake_minimum_required(VERSION 3.16)
+project(proprio VERSION 0.1.0 LANGUAGES CXX)
+
+# Simbody 3.7's headers do not compile as C++20.
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+# Debian's Simbody is built without NDEBUG and its State layout depends on it: translation units
+# that include Simbody headers must never see -DNDEBUG. Optimize, but keep assertions' macro off
+# the command line for every build type.
+foreach(cfg RELEASE RELWITHDEBINFO MINSIZEREL)
+  string(REPLACE "-DNDEBUG" "" CMAKE_CXX_FLAGS_${cfg} "${CMAKE_CXX_FLAGS_${cfg}}")
+endforeach()
+set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O2 -g")
+
+option(PROPRIO_BUILD_TESTS "Build the tests" ON)
+option(PROPRIO_BUILD_BENCHMARKS "Build the benchmarks" ON)
+
+include(GNUInstallDirs)
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(Simbody REQUIRED)
+find_package(fcl REQUIRED)
+find_package(assimp REQUIRED)
+find_package(urdfdom REQUIRED)
+find_package(Qhull REQUIRED)
+find_package(yaml-cpp REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(Threads REQUIRED)
+
+set(PROPRIO_WARNINGS -Wall -Wextra)
+
+# Where the project's own robot model lives, for tests and default scenarios.
+set(PROPRIO_MODELS_DIR ${CMAKE_CURRENT_SOURCE_DIR}/models)
+# Shared test data from outside the repository (never copied in).
+set(PROPRIO_SHARED_DIR ${CMAKE_CURRENT_SOURCE_DIR}/../shared CACHE PATH "Shared test data folder")
+
+add_subdirectory(core)
+add_subdirectory(models)
+add_subdirectory(experiments)
+
+if(PROPRIO_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_subdirectory(tests)
+endif()
+
+include(CMakePackageConfigHelpers)
+configure_package_config_file(cmake/proprioConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/proprioConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/proprio)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/proprioConfigVersion.cmake
+  COMPATIBILITY SameMajorVersion)
+install(EXPORT proprioTargets NAMESPACE proprio:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/proprio)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/proprioConfig.cmake
+  ${CMAKE_CURRENT_BINARY_DIR}/proprioConfigVersion.cmake
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/proprio)

@@ -1,0 +1,31 @@
+# The experiment runner (run, replay, metrics, plots) as a library, and the `proprio` command.
+file(GLOB PROPRIO_EXPERIMENTS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
+add_library(proprio_experiments SHARED ${PROPRIO_EXPERIMENTS_SOURCES})
+add_library(proprio::experiments ALIAS proprio_experiments)
+set_target_properties(proprio_experiments PROPERTIES EXPORT_NAME experiments)
+target_include_directories(proprio_experiments
+  PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+         $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_compile_options(proprio_experiments PRIVATE ${PROPRIO_WARNINGS})
+target_compile_definitions(proprio_experiments PRIVATE PROPRIO_MODELS_DIR="${PROPRIO_MODELS_DIR}")
+target_link_libraries(proprio_experiments PUBLIC proprio::core
+  PRIVATE yaml-cpp nlohmann_json::nlohmann_json)
+
+add_executable(proprio cli/main.cpp)
+target_compile_options(proprio PRIVATE ${PROPRIO_WARNINGS})
+target_link_libraries(proprio PRIVATE proprio_experiments CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_compile_definitions(proprio PRIVATE PROPRIO_MODELS_DIR="${PROPRIO_MODELS_DIR}")
+
+file(GLOB PROPRIO_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/*.cpp)
+if(PROPRIO_BUILD_BENCHMARKS AND PROPRIO_BENCH_SOURCES)
+  find_package(benchmark REQUIRED)
+  add_executable(proprio_benchmarks ${PROPRIO_BENCH_SOURCES})
+  target_compile_options(proprio_benchmarks PRIVATE ${PROPRIO_WARNINGS})
+  target_link_libraries(proprio_benchmarks PRIVATE proprio_experiments benchmark::benchmark)
+  target_compile_definitions(proprio_benchmarks PRIVATE PROPRIO_MODELS_DIR="${PROPRIO_MODELS_DIR}")
+endif()
+
+install(TARGETS proprio_experiments EXPORT proprioTargets
+  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(TARGETS proprio RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})

@@ -1,0 +1,27 @@
+include(GoogleTest)
+# One test executable per test file: tests/<part>/test_<name>.cpp -> proprio_test_<part>_<name>.
+file(GLOB PROPRIO_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/test_*.cpp)
+file(GLOB PROPRIO_TEST_SUPPORT CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/support/*.cpp)
+add_library(proprio_test_support STATIC ${PROPRIO_TEST_SUPPORT})
+target_include_directories(proprio_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(proprio_test_support PUBLIC proprio::core GTest::gtest)
+target_compile_options(proprio_test_support PRIVATE ${PROPRIO_WARNINGS})
+target_compile_definitions(proprio_test_support PUBLIC
+  PROPRIO_MODELS_DIR="${PROPRIO_MODELS_DIR}"
+  PROPRIO_SHARED_DIR="${PROPRIO_SHARED_DIR}"
+  PROPRIO_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  PROPRIO_CLI="$<TARGET_FILE:proprio>")
+foreach(src ${PROPRIO_TEST_SOURCES})
+  get_filename_component(part ${src} DIRECTORY)
+  get_filename_component(part ${part} NAME)
+  get_filename_component(name ${src} NAME_WE)
+  string(REGEX REPLACE "^test_" "" name ${name})
+  set(exe proprio_test_${part}_${name})
+  add_executable(${exe} ${src})
+  target_compile_options(${exe} PRIVATE ${PROPRIO_WARNINGS})
+  target_link_libraries(${exe} PRIVATE proprio_test_support proprio_experiments GTest::gtest_main)
+  add_dependencies(${exe} proprio)
+  gtest_discover_tests(${exe} DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 900)
+endforeach()
+target_compile_definitions(proprio_test_models_generator PRIVATE PROPRIO_MODEL_GENERATOR="$<TARGET_FILE:proprio_model_generator>")
+add_dependencies(proprio_test_models_generator proprio_model_generator)

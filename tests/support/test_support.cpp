@@ -1,0 +1,35 @@
+#include "support/test_support.h"
+
+#include <atomic>
+#include <filesystem>
+#include <fstream>
+#include <stdexcept>
+
+#include <unistd.h>
+
+namespace proprio::test {
+
+std::string ownModelUrdf() {
+  return std::string(PROPRIO_MODELS_DIR) + "/proprio_humanoid/urdf/proprio_humanoid.urdf";
+}
+
+std::string jvrcUrdf() { return std::string(PROPRIO_SHARED_DIR) + "/models/jvrc1/urdf/jvrc1.urdf"; }
+
+std::string jvrcPackageDir() { return std::string(PROPRIO_SHARED_DIR) + "/models/jvrc1"; }
+
+std::string makeTempDir(const std::string& prefix) {
+  static std::atomic<int> counter{0};
+  const auto dir = std::filesystem::temp_directory_path() /
+                   (prefix + "-" + std::to_string(::getpid()) + "-" + std::to_string(counter++));
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  return dir.string();
+}
+
+void writeFile(const std::string& path, const std::string& text) {
+  std::ofstream out(path, std::ios::binary);
+  if (!out) throw std::runtime_error("cannot write " + path);
+  out << text;
+}
+
+}  // namespace proprio::test
