@@ -22,6 +22,7 @@ option(PROPRIO_BUILD_TESTS "Build the tests" ON)
 option(PROPRIO_BUILD_BENCHMARKS "Build the benchmarks" ON)
 
 include(GNUInstallDirs)
+set(CMAKE_INSTALL_RPATH "\$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
