@@ -33,3 +33,10 @@ add_test(NAME install.find_package_and_link
           -DURDF=${PROPRIO_MODELS_DIR}/proprio_humanoid/urdf/proprio_humanoid.urdf
           -P ${CMAKE_CURRENT_SOURCE_DIR}/install/check_install.cmake)
 set_tests_properties(install.find_package_and_link PROPERTIES TIMEOUT 600)
+
+# .clang-format is applied to all code.
+find_program(CLANG_FORMAT clang-format)
+if(CLANG_FORMAT)
+  add_test(NAME format.clang_format COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_format.sh
+                                            ${PROJECT_SOURCE_DIR})
+endif()

@@ -75,9 +75,9 @@ void expand(const RobotModel& robot, const detail::SimbodyRobot& sb, const Eigen
     for (int i = 0; i < 6; ++i) (*u)[sb.base_u + i] = nu[i];
   for (size_t k = 0; k < robot.joints.size(); ++k) {
     const Joint& j = robot.joints[k];
-    (*u)[sb.joint_u[k]] = j.isMimic()
-                              ? j.mimic.multiplier * nu[off + robot.joints[j.mimic.master].coordinate]
-                              : nu[off + j.coordinate];
+    (*u)[sb.joint_u[k]] =
+        j.isMimic() ? j.mimic.multiplier * nu[off + robot.joints[j.mimic.master].coordinate]
+                    : nu[off + j.coordinate];
   }
 }
 
@@ -91,7 +91,8 @@ void project(const RobotModel& robot, const detail::SimbodyRobot& sb, const SimT
   for (size_t k = 0; k < robot.joints.size(); ++k) {
     const Joint& j = robot.joints[k];
     if (j.isMimic())
-      (*out)[off + robot.joints[j.mimic.master].coordinate] += j.mimic.multiplier * f[sb.joint_u[k]];
+      (*out)[off + robot.joints[j.mimic.master].coordinate] +=
+          j.mimic.multiplier * f[sb.joint_u[k]];
     else
       (*out)[off + j.coordinate] += f[sb.joint_u[k]];
   }
@@ -225,7 +226,8 @@ void calcBodyJacobian(const Multibody& model, const MultibodyWorkspace& ws, int 
   for (int b = body; robot.bodies[b].parent_joint >= 0;) {
     const Joint& j = robot.joints[robot.bodies[b].parent_joint];
     const SimTK::Transform& X_WP = w.sb->bodies[j.parent_body].getBodyTransform(w.state);
-    const Eigen::Vector3d a_W = toEigen(X_WP.R() * toSim(Eigen::Vector3d(j.X_PJ.linear() * j.axis_J)));
+    const Eigen::Vector3d a_W =
+        toEigen(X_WP.R() * toSim(Eigen::Vector3d(j.X_PJ.linear() * j.axis_J)));
     const Eigen::Vector3d p_WJ = toEigen(X_WP * toSim(Eigen::Vector3d(j.X_PJ.translation())));
     const double s = j.isMimic() ? j.mimic.multiplier : 1.0;
     const int c = off + (j.isMimic() ? robot.joints[j.mimic.master].coordinate : j.coordinate);

@@ -62,7 +62,9 @@ int RobotModel::bodyIndex(const std::string& n) const {
   return findByName(bodies, n, "link", name);
 }
 
-int RobotModel::jointIndex(const std::string& n) const { return findByName(joints, n, "joint", name); }
+int RobotModel::jointIndex(const std::string& n) const {
+  return findByName(joints, n, "joint", name);
+}
 
 const Frame& RobotModel::frame(const std::string& n) const {
   return frames[findByName(frames, n, "frame", name)];
@@ -96,9 +98,9 @@ std::vector<Eigen::Isometry3d> RobotModel::bodyPosesInRoot(const Eigen::VectorXd
                                 " joint coordinates, got " + std::to_string(q.size()));
   std::vector<Eigen::Isometry3d> X_RB(bodies.size(), Eigen::Isometry3d::Identity());
   for (const auto& j : joints) {
-    const double qj = j.isMimic()
-                          ? j.mimic.multiplier * q[joints[j.mimic.master].coordinate] + j.mimic.offset
-                          : q[j.coordinate];
+    const double qj =
+        j.isMimic() ? j.mimic.multiplier * q[joints[j.mimic.master].coordinate] + j.mimic.offset
+                    : q[j.coordinate];
     Eigen::Isometry3d X_JC = Eigen::Isometry3d::Identity();
     if (j.type == JointType::kPrismatic)
       X_JC.translation() = qj * j.axis_J;

@@ -1,5 +1,6 @@
-#include "proprio/core/estimate.h"
 #include "proprio/core/sensors.h"
+
+#include "proprio/core/estimate.h"
 
 namespace proprio {
 

@@ -19,7 +19,8 @@ Eigen::Matrix3d toEigen(const SimTK::Rotation& R) {
 }
 
 SimTK::Transform toSim(const Eigen::Isometry3d& X) {
-  return SimTK::Transform(toSim(Eigen::Matrix3d(X.linear())), toSim(Eigen::Vector3d(X.translation())));
+  return SimTK::Transform(toSim(Eigen::Matrix3d(X.linear())),
+                          toSim(Eigen::Vector3d(X.translation())));
 }
 
 Eigen::Isometry3d toEigen(const SimTK::Transform& X) {
@@ -34,9 +35,10 @@ namespace {
 // A rotation whose `axis_index` column (0 = x, 2 = z) is the unit vector a.
 Eigen::Matrix3d frameWithAxis(const Eigen::Vector3d& a, int axis_index) {
   const Eigen::Vector3d n = a.normalized();
-  const Eigen::Matrix3d R = Eigen::Quaterniond::FromTwoVectors(
-                                axis_index == 2 ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d::UnitX(), n)
-                                .toRotationMatrix();
+  const Eigen::Matrix3d R =
+      Eigen::Quaterniond::FromTwoVectors(
+          axis_index == 2 ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d::UnitX(), n)
+          .toRotationMatrix();
   return R;
 }
 
@@ -82,10 +84,9 @@ void buildSimbodyRobot(const RobotModel& robot, const BuildOptions& options, Sim
   for (size_t k = 0; k < robot.joints.size(); ++k) {
     const Joint& j = robot.joints[k];
     if (j.child_body != static_cast<int>(k) + 1)
-      throw std::invalid_argument("buildSimbodyRobot: joint '" + j.name +
-                                  "' breaks the topological order (child body " +
-                                  std::to_string(j.child_body) + ", expected " +
-                                  std::to_string(k + 1) + ")");
+      throw std::invalid_argument(
+          "buildSimbodyRobot: joint '" + j.name + "' breaks the topological order (child body " +
+          std::to_string(j.child_body) + ", expected " + std::to_string(k + 1) + ")");
     SimTK::MobilizedBody& parent = sb->bodies[j.parent_body];
     if (j.type == JointType::kPrismatic) {
       Eigen::Isometry3d X_JF = Eigen::Isometry3d::Identity();

@@ -22,7 +22,7 @@ struct Estimate {
   double t = 0.0;
   EstimateStatus status = EstimateStatus::kNoContact;
   bool detected = false;
-  Eigen::Vector3d f_W = Eigen::Vector3d::Zero();   ///< identified total external force, in W
+  Eigen::Vector3d f_W = Eigen::Vector3d::Zero();     ///< identified total external force, in W
   Eigen::Vector3d n_Bo_W = Eigen::Vector3d::Zero();  ///< its moment about the base origin, in W
   int body = -1;  ///< isolated body (index into RobotModel::bodies), -1 when none
   /// Body found by the joint search, before the contact point moved the isolation to a successor

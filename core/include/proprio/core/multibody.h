@@ -22,8 +22,8 @@ namespace proprio {
 /// Position and velocity of the robot in the project's generalized coordinates.
 struct RobotState {
   Eigen::Isometry3d X_WB = Eigen::Isometry3d::Identity();  ///< root body pose in W
-  Eigen::Vector3d w_WB = Eigen::Vector3d::Zero();  ///< root angular velocity, in W
-  Eigen::Vector3d v_WB = Eigen::Vector3d::Zero();  ///< velocity of the root origin, in W
+  Eigen::Vector3d w_WB = Eigen::Vector3d::Zero();          ///< root angular velocity, in W
+  Eigen::Vector3d v_WB = Eigen::Vector3d::Zero();          ///< velocity of the root origin, in W
   Eigen::VectorXd q;   ///< independent joint positions, size dof
   Eigen::VectorXd dq;  ///< independent joint rates, size dof
 

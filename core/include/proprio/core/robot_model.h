@@ -31,17 +31,17 @@ const char* toString(JointType type);
 /// Mass properties of a body, in the body frame B.
 struct SpatialInertia {
   double mass = 0.0;
-  Eigen::Vector3d p_BBcm = Eigen::Vector3d::Zero();     ///< centre of mass, in B
+  Eigen::Vector3d p_BBcm = Eigen::Vector3d::Zero();    ///< centre of mass, in B
   Eigen::Matrix3d I_BBcm_B = Eigen::Matrix3d::Zero();  ///< rotational inertia about Bcm, in B
 };
 
 /// A rigid body: one URDF link with every link welded to it by fixed joints merged in.
 struct Body {
-  std::string name;       ///< the URDF link that owns the body frame
-  int parent_joint = -1;  ///< index into RobotModel::joints; -1 for the root body
-  SpatialInertia inertia;  ///< combined over the merged links
-  TriangleMesh mesh_B;     ///< link cover in the body frame (merged links included)
-  TriangleMesh hull_B;     ///< convex hull of mesh_B (empty when mesh_B is empty)
+  std::string name;                       ///< the URDF link that owns the body frame
+  int parent_joint = -1;                  ///< index into RobotModel::joints; -1 for the root body
+  SpatialInertia inertia;                 ///< combined over the merged links
+  TriangleMesh mesh_B;                    ///< link cover in the body frame (merged links included)
+  TriangleMesh hull_B;                    ///< convex hull of mesh_B (empty when mesh_B is empty)
   std::vector<std::string> merged_links;  ///< URDF links welded into this body (not `name`)
   std::vector<int> child_joints;          ///< indices into RobotModel::joints
 };
@@ -67,8 +67,8 @@ struct Joint {
   double upper = std::numeric_limits<double>::infinity();
   double effort = std::numeric_limits<double>::infinity();    ///< N m or N
   double velocity = std::numeric_limits<double>::infinity();  ///< rad/s or m/s
-  double damping = 0.0;   ///< URDF <dynamics damping>
-  double friction = 0.0;  ///< URDF <dynamics friction>
+  double damping = 0.0;                                       ///< URDF <dynamics damping>
+  double friction = 0.0;                                      ///< URDF <dynamics friction>
   Mimic mimic;
   /// Index into the independent joint coordinates (size RobotModel::dof()); for a mimic joint, -1.
   int coordinate = -1;

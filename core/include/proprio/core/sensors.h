@@ -18,9 +18,9 @@ struct ForceSensorSpec {
 
 /// What the estimator is told about the robot's sensors.
 struct SensorLayout {
-  std::vector<std::string> joints;            ///< independent joints, in coordinate order
+  std::vector<std::string> joints;             ///< independent joints, in coordinate order
   std::vector<ForceSensorSpec> force_sensors;  ///< usually one per foot
-  std::string imu_frame;                      ///< URDF frame of the IMU (in the base link)
+  std::string imu_frame;                       ///< URDF frame of the IMU (in the base link)
 };
 
 /// A force/torque reading in the sensor frame S: the wrench the floor side exerts on the robot
@@ -33,8 +33,8 @@ struct WrenchReading {
 /// An IMU reading in its frame I.
 struct ImuReading {
   Eigen::Quaterniond q_WI = Eigen::Quaterniond::Identity();  ///< orientation of I in W
-  Eigen::Vector3d w_WI_I = Eigen::Vector3d::Zero();  ///< angular velocity, in I
-  Eigen::Vector3d a_I = Eigen::Vector3d::Zero();     ///< specific force (acceleration - g), in I
+  Eigen::Vector3d w_WI_I = Eigen::Vector3d::Zero();          ///< angular velocity, in I
+  Eigen::Vector3d a_I = Eigen::Vector3d::Zero();  ///< specific force (acceleration - g), in I
 };
 
 /// One control sample: joint encoders and rates, motor torques, foot F/T sensors, base IMU.
@@ -50,8 +50,8 @@ struct SensorFrame {
 
 /// Ground truth of one external contact at one sample.
 struct ContactTruth {
-  int contact = -1;  ///< index of the contact in the scenario
-  int body = -1;     ///< index into RobotModel::bodies
+  int contact = -1;                                ///< index of the contact in the scenario
+  int body = -1;                                   ///< index into RobotModel::bodies
   Eigen::Vector3d p_BC = Eigen::Vector3d::Zero();  ///< contact point in the body (link) frame
   Eigen::Vector3d p_WC = Eigen::Vector3d::Zero();  ///< contact point in W
   Eigen::Vector3d f_W = Eigen::Vector3d::Zero();   ///< force applied on the robot, in W
