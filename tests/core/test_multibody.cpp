@@ -111,7 +111,9 @@ Eigen::VectorXd rnea(const RobotModel& robot, const Motion& m) {
 
 Motion randomMotion(const RobotModel& robot, std::mt19937_64& rng) {
   std::uniform_real_distribution<double> u(-1.0, 1.0);
-  const auto vec3 = [&](double s) -> Eigen::Vector3d { return Eigen::Vector3d(u(rng), u(rng), u(rng)) * s; };
+  const auto vec3 = [&](double s) -> Eigen::Vector3d {
+    return Eigen::Vector3d(u(rng), u(rng), u(rng)) * s;
+  };
   Motion m;
   m.x = RobotState::zero(robot);
   Eigen::Quaterniond quat(u(rng), u(rng), u(rng), u(rng));
