@@ -43,12 +43,16 @@ set(PROPRIO_MODELS_DIR ${CMAKE_CURRENT_SOURCE_DIR}/models)
 # Shared test data from outside the repository (never copied in).
 set(PROPRIO_SHARED_DIR ${CMAKE_CURRENT_SOURCE_DIR}/../shared CACHE PATH "Shared test data folder")
 
+if(PROPRIO_BUILD_TESTS)
+  enable_testing()
+endif()
+
 add_subdirectory(core)
 add_subdirectory(models)
 add_subdirectory(experiments)
+add_subdirectory(notebooks_cpp)
 
 if(PROPRIO_BUILD_TESTS)
-  enable_testing()
   find_package(GTest REQUIRED)
   add_subdirectory(tests)
 endif()
