@@ -50,9 +50,9 @@ struct WindowMetrics {
 /// Per scenario contact: samples detected inside its windows.
 struct ContactMetrics {
   int contact = -1;
-  std::string name;       ///< scenario name
-  std::string true_link;  ///< body the force acts on
-  int samples = 0;        ///< detected samples inside its windows
+  std::string name;               ///< scenario name
+  std::string true_link;          ///< body the force acts on
+  int samples = 0;                ///< detected samples inside its windows
   std::string link_found;         ///< body isolated most often ("" when none)
   double link_found_share = 0.0;  ///< share of `samples` isolated to link_found
   double isolation_accuracy = 0.0;

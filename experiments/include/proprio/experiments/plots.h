@@ -33,7 +33,7 @@ std::string forcePlotSvg(const RobotModel& robot, const ForcePlotData& data);
 
 /// One estimated line of action, with its contact point when found.
 struct PlotLine {
-  Eigen::Vector3d p_W = Eigen::Vector3d::Zero();  ///< a point of the line, in W
+  Eigen::Vector3d p_W = Eigen::Vector3d::Zero();   ///< a point of the line, in W
   Eigen::Vector3d d_W = Eigen::Vector3d::UnitZ();  ///< unit direction, in W
   bool point_found = false;
   Eigen::Vector3d p_WC = Eigen::Vector3d::Zero();

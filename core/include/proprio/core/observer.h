@@ -1,0 +1,155 @@
+#pragma once
+/// @file
+/// The single-contact observer of Ito et al. (method.md sections 1-5): from a stream of sensor
+/// samples (SensorFrame) it computes the residual tau_delta, detects a contact, identifies the
+/// force, isolates the contact link, reconstructs the line of action and intersects it with the
+/// link's surface. It knows the robot model and the sensor layout, nothing else (no ground truth,
+/// no base position sensor).
+///
+/// World frame: the plant's (floor z = 0, z up, origin midway between the soles at the first
+/// sample). The base position comes from leg odometry: at the first sample (after construction or
+/// reset()) the robot is placed so that the midpoint of the soles is at the origin in x-y and the
+/// lowest sole point at z = 0; afterwards the soles carrying weight are assumed not to move and
+/// the base position follows from the kinematics. The base orientation is the IMU's (imu_frame is
+/// rigidly on the root body), the base angular velocity the gyro's, the base linear acceleration
+/// the accelerometer's specific force plus g minus the lever-arm terms from the IMU origin to the
+/// base origin.
+///
+/// Per-sample path: no heap allocation after construction (tested).
+
+#include <Eigen/Core>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "proprio/core/estimate.h"
+#include "proprio/core/robot_model.h"
+#include "proprio/core/sensors.h"
+
+namespace proprio {
+
+/// What the observer does and how. Every field has a usable default.
+struct ObserverConfig {
+  /// Residual source (method.md section 1).
+  ///  - kAcceleration: the paper's residual M nu_dot + h - S^T tau - sum J_s^T w_s, with nu_dot
+  ///    from the causal differentiator (see filters.h) and, with delay_matching, every other signal
+  ///    through the same low-pass, so all terms carry the same delay.
+  ///  - kMomentum: the generalized-momentum observer, a first-order low-pass of tau_delta with
+  ///    time constant 1 / momentum_gain, needing no filtered acceleration.
+  enum class Residual { kAcceleration, kMomentum } residual = Residual::kAcceleration;
+  /// Link isolation (method.md section 3).
+  ///  - kPaper: depth-first from the base, descending only through joints above their threshold;
+  ///    the link moved by the last such joint.
+  ///  - kRobust: searches past quiet joints (the deepest joint above its threshold in the branch
+  ///    with the largest excess), per-joint thresholds raised to friction_margin times the joint's
+  ///    friction, and when the line misses the isolated link's surface but crosses a successor's,
+  ///    the isolation moves to that successor (the paper's remedy).
+  enum class Isolation { kPaper, kRobust } isolation = Isolation::kPaper;
+  /// Rows of tau_delta used for the line of action (method.md section 4): the joints between the
+  /// base and the isolated link (the paper), or those plus the 6 base rows.
+  enum class Rows { kChain, kAll } rows = Rows::kChain;
+  /// Surface intersected with the line (method.md section 5): the link's mesh, its convex hull,
+  /// or the joined meshes of the link and all its successor links (the body of the selected
+  /// crossing becomes the contact link).
+  enum class Surface { kMesh, kHull, kSubtree } surface = Surface::kMesh;
+  /// Which crossing is the contact point.
+  ///  - kPush: f points into the body: the first crossing along f where the line enters.
+  ///  - kPull: f points out of the body: the last crossing along f where the line leaves (the
+  ///    paper's simulations pull; the default).
+  ///  - kNearest: the crossing nearest to the previous sample's point (on the first detected
+  ///    sample, the crossing nearest to the foot of the perpendicular from the link origin).
+  enum class Selection { kPush, kPull, kNearest } selection = Selection::kPull;
+
+  /// Detection threshold on ||f|| as a fraction of the robot's weight m_total * g (paper: 1.5 %).
+  double threshold_ratio = 0.015;
+  /// Absolute detection threshold in N; > 0 overrides threshold_ratio.
+  double threshold_abs = 0.0;
+  /// Hysteresis: once detected, the contact is released when ||f|| < release_ratio * threshold
+  /// (1 = no hysteresis; must be in (0, 1]).
+  double release_ratio = 1.0;
+  /// Debounce: consecutive samples above the threshold needed before detection (0 = immediate).
+  int debounce = 0;
+
+  /// Sample rate of the stream, Hz (the filters' and the momentum observer's sample period).
+  double rate = 200.0;
+  /// Cut-off (natural frequency) of the causal second-order differentiator, Hz.
+  double filter_cutoff = 15.0;
+  /// Damping ratio of the differentiator (1 = critically damped, no overshoot).
+  double filter_damping = 1.0;
+  /// kAcceleration only: low-pass q, dq, tau, the wrenches and the IMU with the differentiator's
+  /// filter so every term of the residual has the same delay (2 zeta / omega_c + T / 2).
+  bool delay_matching = true;
+  /// Gain K_O of the momentum observer, 1/s (kMomentum).
+  double momentum_gain = 50.0;
+
+  /// Default per-joint isolation threshold on |tau_delta_j|, N m (N for a prismatic joint).
+  double joint_threshold = 0.5;
+  /// Per-joint thresholds by joint name (N m); override joint_threshold. Unknown names throw.
+  std::map<std::string, double> joint_thresholds;
+  /// kRobust: estimated friction per joint name (N m), e.g. static friction identified on the
+  /// robot; the joint's threshold becomes max(threshold, friction_margin * friction). Joints not
+  /// listed use the model's Joint::friction when use_model_friction.
+  std::map<std::string, double> joint_friction;
+  bool use_model_friction = true;
+  double friction_margin = 1.2;
+
+  /// A contact detected while no joint exceeds its threshold is on the root body (a contact on
+  /// the root gives no joint torque); false reports EstimateStatus::kNotIsolated instead.
+  bool root_when_no_joint = true;
+  /// Relative singular-value threshold for the rank of the rotational rows (line of action).
+  double rank_tolerance = 1e-3;
+  /// Gravity, m/s^2 (along -z of W).
+  double gravity = 9.81;
+  /// Leg odometry: a foot carries weight when its sensor's vertical force exceeds this fraction
+  /// of the robot's weight.
+  double stance_ratio = 0.1;
+};
+
+/// The observer. Built once from a model (which may be a perturbed one) and a sensor layout;
+/// update() per sample.
+class Observer {
+ public:
+  /// Builds the multibody model, the mesh hierarchies of every body (mesh, hull) and all
+  /// per-sample buffers. Cost: milliseconds (Simbody system, FCL BVH builds).
+  /// @pre layout.joints names every independent joint of `model` exactly once (any order);
+  ///   layout.force_sensors are frames of `model`; layout.imu_frame is a frame on the root body.
+  /// @throws std::invalid_argument naming the value for: a fixed-base model, a layout joint that
+  ///   is unknown, a mimic joint or repeated, a missing joint, an unknown sensor frame, an IMU
+  ///   frame not on the root body, no force sensor, a bad rate, cutoff, damping, gain, release
+  ///   ratio, negative debounce or threshold, an unknown joint name in joint_thresholds or
+  ///   joint_friction.
+  Observer(const RobotModel& model, const SensorLayout& layout, const ObserverConfig& config);
+  ~Observer();
+  Observer(const Observer&) = delete;
+  Observer& operator=(const Observer&) = delete;
+
+  /// Processes one sample and returns the estimate for it (valid until the next call).
+  /// Cost: O(n) dynamics (one residual) plus O(chain) kinematics and an O(log triangles) mesh
+  /// query; no heap allocation.
+  /// @pre frame sizes match the layout (checked; @throws std::invalid_argument otherwise);
+  ///   samples arrive at ObserverConfig::rate.
+  const Estimate& update(const SensorFrame& frame);
+
+  /// Forgets the past: filters, momentum, detection state, odometry anchors. The next sample is
+  /// treated as the first.
+  void reset();
+
+  const RobotModel& robot() const;
+  const ObserverConfig& config() const;
+  /// The detection threshold in N.
+  double threshold() const;
+  /// The isolation threshold of every independent coordinate's row (size dof), N m.
+  const Eigen::VectorXd& jointThresholds() const;
+  /// Delay of the residual with respect to the signals, s (the filter's DC group delay for
+  /// kAcceleration, 1 / momentum_gain for kMomentum).
+  double delay() const;
+  /// The estimated base pose of the last sample (odometry + IMU), for diagnostics.
+  Eigen::Isometry3d basePose() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace proprio

@@ -1,0 +1,239 @@
+#pragma once
+/// @file
+/// The simulation plant: a Simbody humanoid that stands on a floor under joint position control,
+/// is pushed by external forces, and reports only what a real robot's sensors see (SensorFrame),
+/// with ground truth on a separate channel (TruthFrame).
+///
+/// World frame W (the observer relies on it): the floor is the plane z = 0, z up, gravity
+/// -9.81 m/s^2 along z. The robot starts in the configured posture with the root body level (its
+/// orientation the identity, x forward), its lowest foot contact point at z = 0 and the origin of
+/// W midway (in x-y) between the two sole frames (frames whose name contains "sole" on the foot
+/// bodies; the centroid of a foot's contact points when it has none). With compliant feet the
+/// soles sink slightly into the floor at equilibrium (about PlantContact::sink). The posture is
+/// held by the PD controller during PlantConfig::settle_time; the settled state is t = 0, and
+/// external forces are defined on that clock.
+///
+/// Foot bodies are the bodies that own the force/torque sensor frames. Only they touch the floor.
+///
+/// What the plant knows and the observer does not: joint friction, the floor model, and (when the
+/// observer gets perturbModel()'s model) the exact mass properties.
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <limits>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "proprio/core/multibody.h"
+#include "proprio/core/robot_model.h"
+#include "proprio/core/sensors.h"
+
+namespace proprio {
+
+/// Friction of one joint, acting in the plant only (the observer's model does not know it).
+/// Sliding: -coulomb * sign(dq) - viscous * dq. Sticking (true stiction): the joint holds any
+/// load up to static_friction without moving (a stiff spring-damper anchored where the joint
+/// stuck), so that load does not show in the motor torque.
+struct JointFriction {
+  double coulomb = 0.0;          ///< N m (N for a prismatic joint)
+  double viscous = 0.0;          ///< N m s/rad
+  double static_friction = 0.0;  ///< N m; >= coulomb (0 = no stiction)
+  /// Stiffness of the stiction spring, N m/rad; 0 = auto: 20 times the joint's PD kp (the PD then
+  /// sees about 5 % of a load that friction holds).
+  double stiffness = 0.0;
+};
+
+/// An external contact force on the robot.
+///
+/// Time profile (plant time, t = 0 after settling): an envelope s(t) that is 0 before `start`,
+/// rises linearly to 1 over `ramp` seconds, stays 1, falls linearly to 0 over the last `ramp`
+/// seconds before `end`, and is 0 after `end`. The force is s(t) * f(t) where f(t) = f, or, when
+/// `turns`, f(t) = f + u (turn_to - f) with u = (t - start) / (end - start) (the direction turns
+/// linearly toward turn_to and the magnitude interpolates too).
+struct ExternalForce {
+  std::string link;  ///< URDF link (a merged link is fine) the force acts on
+  Eigen::Vector3d p_L = Eigen::Vector3d::Zero();  ///< application point, in the link frame L
+  Eigen::Vector3d f = Eigen::Vector3d::Zero();    ///< force on the robot, in W (or L, see below)
+  bool in_link_frame = false;  ///< f and turn_to are in L (they follow the link) instead of W
+  double start = 0.0;          ///< s, >= 0
+  double end = std::numeric_limits<double>::infinity();  ///< s, > start (infinite: never ends)
+  double ramp = 0.0;                                     ///< s, >= 0
+  bool turns = false;                                    ///< needs a finite end
+  Eigen::Vector3d turn_to = Eigen::Vector3d::Zero();
+
+  /// The force vector (in W or L as configured) at time t, envelope included. Cost: O(1).
+  Eigen::Vector3d at(double t) const;
+  /// True while s(t) > 0.
+  bool active(double t) const;
+};
+
+/// Concrete noise figures (standard deviations of zero-mean Gaussian draws unless noted).
+struct NoiseFigures {
+  double encoder_resolution = 0.0;  ///< rad (m) per count; q is rounded to it (0 = none)
+  double encoder_noise = 0.0;       ///< rad
+  double velocity_noise = 0.0;      ///< rad/s
+  double torque_noise = 0.0;        ///< N m
+  double torque_bias = 0.0;         ///< N m, std of a per-joint constant bias drawn once
+  double ft_force_noise = 0.0;      ///< N
+  double ft_torque_noise = 0.0;     ///< N m
+  double gyro_noise = 0.0;          ///< rad/s
+  double accel_noise = 0.0;         ///< m/s^2
+  double orientation_noise = 0.0;   ///< rad, a random small rotation per sample
+};
+
+/// Sensor noise: a preset plus per-channel overrides.
+///
+/// Presets: `none` (all zero) and `realistic`, figures of an HRP-4-class robot:
+///  - encoder resolution 2 pi / 2^17 rad (17-bit absolute encoder, about 4.8e-5 rad), noise 0;
+///  - joint velocity noise 1e-3 rad/s;
+///  - motor torque noise 0.1 N m, per-joint bias std 0.2 N m (current-based torque);
+///  - force/torque sensor noise 0.3 N and 0.02 N m;
+///  - gyro noise 1e-3 rad/s, accelerometer noise 0.01 m/s^2, orientation noise 1e-3 rad.
+/// Every draw comes from one std::mt19937_64 seeded with PlantConfig::seed.
+struct NoiseConfig {
+  enum class Preset { kNone, kRealistic };
+  Preset preset = Preset::kNone;
+  std::optional<double> encoder_resolution, encoder_noise, velocity_noise, torque_noise,
+      torque_bias, ft_force_noise, ft_torque_noise, gyro_noise, accel_noise, orientation_noise;
+
+  static NoiseConfig none();
+  static NoiseConfig realistic();
+  /// The preset's figures with the overrides applied. @throws std::invalid_argument on a
+  /// negative figure (naming it).
+  NoiseFigures figures() const;
+};
+
+/// Floor contact (compliant feet). Each foot touches the floor at a set of points (the bottom
+/// vertices of the foot's convex hull unless given); per point a Hunt-Crossley normal force
+/// fn = k d (1 + c d_dot) (d penetration) and elastic friction with true stiction: a tangential
+/// spring-damper to an anchor, saturated at mu_static fn while sticking and at
+/// (mu_dynamic + mu_viscous |v|) fn while slipping. The robot can tip and slip.
+struct PlantContact {
+  /// Normal stiffness per point, N/m; 0 = auto: weight / (number of points * sink).
+  double stiffness = 0.0;
+  double sink = 1e-3;          ///< m, the auto stiffness's static sink depth
+  double dissipation = 100.0;  ///< c, s/m (Hunt-Crossley; a damped sole settles fast)
+  double mu_static = 0.9;
+  double mu_dynamic = 0.7;
+  double mu_viscous = 0.0;  ///< s/m
+  /// Tangential (stiction) spring per point, N/m; 0 = the normal stiffness.
+  double tangential_stiffness = 0.0;
+  /// Contact points per foot body, keyed by the URDF link (or frame) of the foot body, points in
+  /// that link's frame. Feet not listed get points from their mesh hull.
+  std::map<std::string, std::vector<Eigen::Vector3d>> points;
+  /// Bottom hull vertices within this height of the lowest one are contact candidates (m).
+  double mesh_tolerance = 1e-3;
+  /// At most this many points per foot from the mesh (the candidates' 2D hull, subsampled).
+  int max_points_per_foot = 8;
+};
+
+/// PD position control, per independent joint: tau = kp (q_des - q) - kd dq (mimic joints
+/// follow their masters and get no PD). The motor torque sensor reads this tau. Auto gains from the
+/// model at the posture:
+///   kp_j = max(kp_min, stiffness_factor * g * m_j r_j, omega_min^2 * Ieff_j)
+///   kd_j = 2 damping_ratio sqrt(kp_j * Id_j)
+/// where m_j r_j is the largest static moment the joint holds (the outboard subtree's mass times
+/// its centre of mass's distance from the axis, or, for joints between the root and a foot, the
+/// same for the rest of the robot pivoting on the standing foot), Ieff_j = 1 / (M^-1)_jj the
+/// effective inertia of the joint's motion (floating base, feet free), and Id_j the larger of
+/// Ieff_j and the inertia about the axis of the side the joint moves (the outboard subtree, or
+/// the rest of the robot for leg joints) with the implicit integrator, Ieff_j with the explicit
+/// ones. Tested to hold the project's 40 kg model and the 65 kg JVRC-1 upright untuned.
+struct PlantGains {
+  double stiffness_factor = 30.0;  ///< static deflection under gravity <= 1/factor rad
+  double damping_ratio = 0.7;
+  double omega_min = 20.0;  ///< rad/s
+  double kp_min = 1.0;      ///< N m/rad
+  struct Gain {
+    double kp = 0.0, kd = 0.0;
+  };
+  std::map<std::string, Gain> overrides;  ///< by joint name
+};
+
+struct PlantConfig {
+  double rate = 200.0;  ///< control and sensor rate, Hz
+  std::uint64_t seed = 1;
+  enum class Feet { kCompliant, kWelded };
+  /// kWelded welds each foot body to the floor at its initial pose (soles at z = 0).
+  Feet feet = Feet::kCompliant;
+  std::map<std::string, double> posture;  ///< joint name -> rad (m); joints not named: 0
+  /// s of settling before t = 0 (not reported): the PD holds the posture while the base is damped
+  /// toward rest (time constant 0.05 s) for the first 80 %, then released.
+  double settle_time = 2.0;
+  std::map<std::string, JointFriction> joint_friction;  ///< by joint name
+  std::vector<ExternalForce> contacts;
+  NoiseConfig noise;
+  /// Empty = default: r_foot_ft_sensor and l_foot_ft_sensor when the model has both; otherwise
+  /// one per foot body, the foot bodies being those whose mesh comes within
+  /// PlantContact::mesh_tolerance of the lowest point of the robot in the posture, and the frame
+  /// the first frame on that body whose name contains "ft", "fsensor" or "force" (the body's own
+  /// frame when none), the sensor named after the frame.
+  std::vector<ForceSensorSpec> force_sensors;
+  /// Empty = default: "imu_link" if present, else the first frame on the root body whose name
+  /// contains "imu" or "gyro", else the root link.
+  std::string imu_frame;
+  PlantContact contact;
+  PlantGains gains;
+  /// Simbody integrator. kCPodes (implicit BDF with Newton iterations) takes steps of up to a
+  /// control period through the stiff PD and contact; the explicit, error-controlled ones are
+  /// slower (their step is bounded by the stiffest joint) and get PD damping computed on the
+  /// effective joint inertia only. All use `accuracy` and never step past a control period.
+  enum class Integrator { kCPodes, kRungeKuttaMerson, kRungeKutta3, kSemiExplicitEuler2 };
+  Integrator integrator = Integrator::kCPodes;
+  double accuracy = 1e-3;  ///< the integrator's relative error tolerance
+  double gravity = 9.81;
+};
+
+/// The simulated robot. Owns a Simbody system built from the exact RobotModel.
+class Plant {
+ public:
+  /// Builds the plant, places the robot (see the file comment) and settles it for
+  /// config.settle_time. Cost: the settling simulation (about settle_time / 15 of wall time for
+  /// the project's 37-DoF humanoid with the default integrator).
+  /// @throws std::invalid_argument naming the value for: an unknown joint, link or frame name, a
+  ///   bad rate, friction (static < coulomb, negative), an external force profile (end <= start,
+  ///   negative start or ramp, turns without a finite end), a negative noise figure, a floating
+  ///   base robot without force sensors.
+  Plant(const RobotModel& robot, const PlantConfig& config);
+  ~Plant();
+  Plant(const Plant&) = delete;
+  Plant& operator=(const Plant&) = delete;
+
+  const SensorLayout& layout() const;
+  const RobotModel& robot() const;
+  const PlantConfig& config() const;
+  /// Time of the next sample (0 right after construction).
+  double time() const;
+  double period() const { return 1.0 / config().rate; }
+
+  /// Writes the sample at time() (sensors after noise; ground truth), then advances the simulation
+  /// one control period. Either pointer may be null. Cost: one control period of simulation
+  /// (about 0.3 ms for the project's humanoid, 17x faster than real time on the development
+  /// machine); resizes *sensors only when its sizes do not match the layout.
+  void step(SensorFrame* sensors, TruthFrame* truth);
+
+  /// Advances until time() >= t_end, appending samples. Cost: (t_end - time()) of simulation.
+  void run(double t_end, std::vector<SensorFrame>* sensors, std::vector<TruthFrame>* truth);
+
+  /// The true state now (at time()).
+  RobotState trueState() const;
+  /// The PD gains by independent coordinate.
+  const std::vector<PlantGains::Gain>& gains() const;
+  /// Desired posture by independent coordinate.
+  const Eigen::VectorXd& postureQ() const;
+  /// Indices of the foot bodies, one per force sensor (same order).
+  const std::vector<int>& footBodies() const;
+  /// Contact points of foot k in its body frame.
+  const std::vector<Eigen::Vector3d>& footPoints(int k) const;
+
+  struct Impl;  ///< opaque (Simbody lives in plant.cpp)
+
+ private:
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace proprio

@@ -1,0 +1,908 @@
+#include "proprio/core/plant.h"
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <stdexcept>
+#include <string>
+
+#include "simbody_robot.h"
+
+namespace proprio {
+
+using detail::toEigen;
+using detail::toSim;
+
+// ---------------------------------------------------------------------------------------------
+// External force profile
+
+namespace {
+
+double envelope(const ExternalForce& e, double t) {
+  if (t < e.start || t > e.end) return 0.0;
+  if (e.ramp <= 0.0) return 1.0;
+  const double up = (t - e.start) / e.ramp;
+  const double down = std::isfinite(e.end) ? (e.end - t) / e.ramp : 1.0;
+  return std::clamp(std::min(up, down), 0.0, 1.0);
+}
+
+}  // namespace
+
+Eigen::Vector3d ExternalForce::at(double t) const {
+  const double s = envelope(*this, t);
+  if (s <= 0.0) return Eigen::Vector3d::Zero();
+  if (!turns) return s * f;
+  const double u = std::clamp((t - start) / (end - start), 0.0, 1.0);
+  return s * (f + u * (turn_to - f));
+}
+
+bool ExternalForce::active(double t) const { return envelope(*this, t) > 0.0; }
+
+// ---------------------------------------------------------------------------------------------
+// Noise
+
+NoiseConfig NoiseConfig::none() { return NoiseConfig{}; }
+
+NoiseConfig NoiseConfig::realistic() {
+  NoiseConfig n;
+  n.preset = Preset::kRealistic;
+  return n;
+}
+
+NoiseFigures NoiseConfig::figures() const {
+  NoiseFigures f;
+  if (preset == Preset::kRealistic) {
+    f.encoder_resolution = 2.0 * M_PI / 131072.0;
+    f.encoder_noise = 0.0;
+    f.velocity_noise = 1e-3;
+    f.torque_noise = 0.1;
+    f.torque_bias = 0.2;
+    f.ft_force_noise = 0.3;
+    f.ft_torque_noise = 0.02;
+    f.gyro_noise = 1e-3;
+    f.accel_noise = 0.01;
+    f.orientation_noise = 1e-3;
+  }
+  const auto apply = [](const std::optional<double>& o, double* v, const char* name) {
+    if (!o) return;
+    if (!(*o >= 0.0))
+      throw std::invalid_argument(std::string("NoiseConfig: ") + name + " must be >= 0, got " +
+                                  std::to_string(*o));
+    *v = *o;
+  };
+  apply(encoder_resolution, &f.encoder_resolution, "encoder_resolution");
+  apply(encoder_noise, &f.encoder_noise, "encoder_noise");
+  apply(velocity_noise, &f.velocity_noise, "velocity_noise");
+  apply(torque_noise, &f.torque_noise, "torque_noise");
+  apply(torque_bias, &f.torque_bias, "torque_bias");
+  apply(ft_force_noise, &f.ft_force_noise, "ft_force_noise");
+  apply(ft_torque_noise, &f.ft_torque_noise, "ft_torque_noise");
+  apply(gyro_noise, &f.gyro_noise, "gyro_noise");
+  apply(accel_noise, &f.accel_noise, "accel_noise");
+  apply(orientation_noise, &f.orientation_noise, "orientation_noise");
+  return f;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Plant internals
+
+namespace {
+
+std::string lower(std::string s) {
+  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+bool contains(const std::string& s, const char* what) {
+  return lower(s).find(what) != std::string::npos;
+}
+
+/// A floor contact point of a foot, with its friction anchor (a point on the floor, x-y).
+struct FootPoint {
+  SimTK::Vec3 p_B;
+  SimTK::Vec2 anchor_W{0, 0};
+  bool slipping = false;
+};
+
+struct Foot {
+  int body = -1;
+  Eigen::Isometry3d X_BS = Eigen::Isometry3d::Identity();  ///< sensor frame in the body
+  std::vector<FootPoint> points;
+  std::vector<Eigen::Vector3d> points_B;
+  SimTK::ConstraintIndex weld;
+};
+
+struct PdJoint {
+  int q = -1, u = -1;  ///< Simbody indices
+  double kp = 0, kd = 0, q_des = 0;
+};
+
+struct FrictionJoint {
+  int q = -1, u = -1;
+  double coulomb = 0, viscous = 0, stat = 0, k = 0, d = 0;
+  double anchor = 0;
+  bool slipping = false;
+};
+
+struct ExtForce {
+  ExternalForce spec;
+  int body = -1;
+  Eigen::Vector3d p_B = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d R_BL = Eigen::Matrix3d::Identity();
+};
+
+// 2D convex hull (Andrew's monotone chain) of points' x-y, returns indices counter-clockwise.
+std::vector<int> hull2d(const std::vector<Eigen::Vector3d>& p) {
+  std::vector<int> idx(p.size());
+  for (size_t i = 0; i < p.size(); ++i) idx[i] = static_cast<int>(i);
+  std::sort(idx.begin(), idx.end(), [&](int a, int b) {
+    return p[a].x() < p[b].x() || (p[a].x() == p[b].x() && p[a].y() < p[b].y());
+  });
+  if (idx.size() < 3) return idx;
+  const auto cross = [&](int o, int a, int b) {
+    return (p[a].x() - p[o].x()) * (p[b].y() - p[o].y()) -
+           (p[a].y() - p[o].y()) * (p[b].x() - p[o].x());
+  };
+  std::vector<int> h(2 * idx.size());
+  size_t k = 0;
+  for (size_t i = 0; i < idx.size(); ++i) {
+    while (k >= 2 && cross(h[k - 2], h[k - 1], idx[i]) <= 0) --k;
+    h[k++] = idx[i];
+  }
+  for (size_t i = idx.size() - 1, t = k + 1; i > 0; --i) {
+    while (k >= t && cross(h[k - 2], h[k - 1], idx[i - 1]) <= 0) --k;
+    h[k++] = idx[i - 1];
+  }
+  h.resize(k - 1);
+  return h;
+}
+
+}  // namespace
+
+struct Plant::Impl {
+  RobotModel robot;
+  PlantConfig config;
+  SensorLayout layout;
+  detail::SimbodyRobot sb;
+  std::unique_ptr<SimTK::Integrator> integ;
+  NoiseFigures noise;
+  std::mt19937_64 rng;
+  Eigen::VectorXd torque_bias;
+
+  std::vector<PdJoint> pd;  ///< by independent coordinate
+  std::vector<PlantGains::Gain> gains;
+  Eigen::VectorXd q_des;
+  std::vector<Foot> feet;
+  std::vector<int> foot_bodies;
+  std::vector<FrictionJoint> friction;
+  std::vector<ExtForce> ext;
+  int imu_body = 0;
+  Eigen::Isometry3d X_BI = Eigen::Isometry3d::Identity();
+
+  bool compliant = true;
+  /// While settling, the base is damped toward rest (a hand steadying the robot), then released.
+  bool base_damping = false;
+  bool settling = false;  ///< external forces wait for plant time 0
+  double settle_c_lin = 0, settle_c_ang = 0;
+  double k_n = 0, c_n = 0, k_t = 0, d_t = 0;
+  double period = 0.005;
+  double t_offset = 0;    ///< simulation time of plant time 0
+  long sample = 0;        ///< index of the next sample
+  long period_index = 0;  ///< control periods simulated since construction (settling included)
+
+  Impl(const RobotModel& r, const PlantConfig& c) : robot(r), config(c), rng(c.seed) {}
+
+  double plantTime(const SimTK::State& s) const { return s.getTime() - t_offset; }
+
+  // Floor force on one point (W), given its location and velocity in W.
+  SimTK::Vec3 pointForce(const FootPoint& fp, const SimTK::Vec3& p, const SimTK::Vec3& v) const {
+    const double depth = -p[2];
+    if (depth <= 0.0) return SimTK::Vec3(0);
+    const double fn = k_n * depth * (1.0 + c_n * (-v[2]));
+    if (fn <= 0.0) return SimTK::Vec3(0);
+    SimTK::Vec2 ft(-(k_t * (p[0] - fp.anchor_W[0]) + d_t * v[0]),
+                   -(k_t * (p[1] - fp.anchor_W[1]) + d_t * v[1]));
+    const double vt = std::sqrt(v[0] * v[0] + v[1] * v[1]);
+    const double lim = (fp.slipping ? config.contact.mu_dynamic + config.contact.mu_viscous * vt
+                                    : config.contact.mu_static) *
+                       fn;
+    const double n = ft.norm();
+    if (n > lim) ft *= lim / n;
+    return SimTK::Vec3(ft[0], ft[1], fn);
+  }
+
+  double frictionTorque(const FrictionJoint& fj, double q, double u) const {
+    const double lim = fj.slipping ? fj.coulomb : fj.stat;
+    double tau = -(fj.k * (q - fj.anchor) + fj.d * u);
+    if (lim <= 0.0)
+      tau = 0.0;
+    else
+      tau = std::clamp(tau, -lim, lim);
+    return tau - fj.viscous * u;
+  }
+
+  double pdTorque(const PdJoint& p, const SimTK::State& s) const {
+    return p.kp * (p.q_des - s.getQ()[p.q]) - p.kd * s.getU()[p.u];
+  }
+
+  void calcForces(const SimTK::State& s, SimTK::Vector_<SimTK::SpatialVec>& body_forces,
+                  SimTK::Vector& mobility_forces) const {
+    if (base_damping && robot.floating_base) {
+      for (int i = 0; i < 3; ++i)
+        mobility_forces[sb.base_u + i] -= settle_c_ang * s.getU()[sb.base_u + i];
+      for (int i = 3; i < 6; ++i)
+        mobility_forces[sb.base_u + i] -= settle_c_lin * s.getU()[sb.base_u + i];
+    }
+    for (const PdJoint& p : pd) mobility_forces[p.u] += pdTorque(p, s);
+    for (const FrictionJoint& fj : friction)
+      mobility_forces[fj.u] += frictionTorque(fj, s.getQ()[fj.q], s.getU()[fj.u]);
+    if (compliant) {
+      for (const Foot& foot : feet) {
+        const SimTK::MobilizedBody& mb = sb.bodies[foot.body];
+        for (const FootPoint& fp : foot.points) {
+          const SimTK::Vec3 p = mb.findStationLocationInGround(s, fp.p_B);
+          if (p[2] >= 0.0) continue;
+          const SimTK::Vec3 v = mb.findStationVelocityInGround(s, fp.p_B);
+          mb.applyForceToBodyPoint(s, fp.p_B, pointForce(fp, p, v), body_forces);
+        }
+      }
+    }
+    const double t = plantTime(s);
+    for (const ExtForce& e : ext) {
+      if (settling) break;
+      if (!e.spec.active(t)) continue;
+      const SimTK::MobilizedBody& mb = sb.bodies[e.body];
+      mb.applyForceToBodyPoint(s, toSim(e.p_B), forceW(e, s, t), body_forces);
+    }
+  }
+
+  SimTK::Vec3 forceW(const ExtForce& e, const SimTK::State& s, double t) const {
+    const Eigen::Vector3d f = e.spec.at(t);
+    if (!e.spec.in_link_frame) return toSim(f);
+    return sb.bodies[e.body].getBodyRotation(s) * toSim(Eigen::Vector3d(e.R_BL * f));
+  }
+
+  // Re-anchors slipping contacts and joints at a control-period boundary. Returns true when a
+  // force changed discontinuously (the integrator must restart).
+  bool updateFriction(const SimTK::State& s) {
+    bool changed = false;
+    if (compliant) {
+      for (Foot& foot : feet) {
+        const SimTK::MobilizedBody& mb = sb.bodies[foot.body];
+        for (FootPoint& fp : foot.points) {
+          const SimTK::Vec3 p = mb.findStationLocationInGround(s, fp.p_B);
+          const SimTK::Vec2 pxy(p[0], p[1]);
+          const SimTK::Vec3 v = mb.findStationVelocityInGround(s, fp.p_B);
+          const double fn = p[2] < 0.0 ? k_n * (-p[2]) * (1.0 + c_n * (-v[2])) : 0.0;
+          if (fn <= 0.0) {
+            if (fp.slipping) changed = true;
+            fp.anchor_W = pxy;
+            fp.slipping = false;
+            continue;
+          }
+          const SimTK::Vec2 stretch = pxy - fp.anchor_W;
+          const double spring = k_t * stretch.norm();
+          const double lim =
+              (fp.slipping ? config.contact.mu_dynamic : config.contact.mu_static) * fn;
+          if (spring > lim) {
+            const double slide = config.contact.mu_dynamic * fn / k_t;
+            fp.anchor_W = pxy - stretch * (slide / stretch.norm());
+            fp.slipping = true;
+            changed = true;
+          } else if (fp.slipping) {
+            fp.slipping = false;
+            changed = true;
+          }
+        }
+      }
+    }
+    for (FrictionJoint& fj : friction) {
+      const double q = s.getQ()[fj.q];
+      const double stretch = q - fj.anchor;
+      const double lim = fj.slipping ? fj.coulomb : fj.stat;
+      if (fj.k * std::abs(stretch) > lim) {
+        fj.anchor = q - std::copysign(fj.coulomb / fj.k, stretch);
+        if (!fj.slipping) changed = true;
+        fj.slipping = true;
+      } else if (fj.slipping) {
+        fj.slipping = false;
+        changed = true;
+      }
+    }
+    return changed;
+  }
+
+  // Floor wrench on foot k, in W about the body origin (compliant) or from the weld reaction.
+  void footWrenchW(int k, const SimTK::State& s, SimTK::SpatialVec* F_Bo_W) const {
+    const Foot& foot = feet[k];
+    const SimTK::MobilizedBody& mb = sb.bodies[foot.body];
+    SimTK::SpatialVec F(SimTK::Vec3(0), SimTK::Vec3(0));
+    if (compliant) {
+      const SimTK::Vec3 o = mb.getBodyOriginLocation(s);
+      for (const FootPoint& fp : foot.points) {
+        const SimTK::Vec3 p = mb.findStationLocationInGround(s, fp.p_B);
+        if (p[2] >= 0.0) continue;
+        const SimTK::Vec3 v = mb.findStationVelocityInGround(s, fp.p_B);
+        const SimTK::Vec3 f = pointForce(fp, p, v);
+        F[0] += (p - o) % f;
+        F[1] += f;
+      }
+    } else if (foot.weld.isValid()) {
+      const SimTK::Constraint& c = sb.matter.getConstraint(foot.weld);
+      const SimTK::Vector_<SimTK::SpatialVec> forces = c.getConstrainedBodyForcesAsVector(s);
+      for (int i = 0; i < c.getNumConstrainedBodies(); ++i) {
+        if (c.getMobilizedBodyFromConstrainedBody(SimTK::ConstrainedBodyIndex(i))
+                .getMobilizedBodyIndex() == mb.getMobilizedBodyIndex())
+          F = -forces[i];  // constraint forces carry the opposite sign of applied forces
+      }
+    }
+    *F_Bo_W = F;
+  }
+
+  double gauss(double sigma) {
+    if (sigma <= 0.0) return 0.0;
+    return std::normal_distribution<double>(0.0, sigma)(rng);
+  }
+
+  void build();
+  void placeAndSettle();
+  void advance();
+  void sampleInto(SensorFrame* sensors, TruthFrame* truth);
+};
+
+namespace {
+
+class PlantForces : public SimTK::Force::Custom::Implementation {
+ public:
+  explicit PlantForces(const Plant::Impl* impl) : impl_(impl) {}
+  void calcForce(const SimTK::State& state, SimTK::Vector_<SimTK::SpatialVec>& body_forces,
+                 SimTK::Vector_<SimTK::Vec3>&, SimTK::Vector& mobility_forces) const override {
+    impl_->calcForces(state, body_forces, mobility_forces);
+  }
+  SimTK::Real calcPotentialEnergy(const SimTK::State&) const override { return 0; }
+
+ private:
+  const Plant::Impl* impl_;
+};
+
+bool isDescendant(const RobotModel& robot, int body, int ancestor) {
+  for (int b = body; b >= 0;) {
+    if (b == ancestor) return true;
+    const int j = robot.bodies[b].parent_joint;
+    b = j < 0 ? -1 : robot.joints[j].parent_body;
+  }
+  return false;
+}
+
+}  // namespace
+
+void Plant::Impl::build() {
+  const PlantConfig& c = config;
+  if (!(c.rate > 0.0))
+    throw std::invalid_argument("PlantConfig: rate must be > 0 Hz, got " + std::to_string(c.rate));
+  if (!(c.settle_time >= 0.0))
+    throw std::invalid_argument("PlantConfig: settle_time must be >= 0 s, got " +
+                                std::to_string(c.settle_time));
+  if (!(c.accuracy > 0.0))
+    throw std::invalid_argument("PlantConfig: accuracy must be > 0, got " +
+                                std::to_string(c.accuracy));
+  period = 1.0 / c.rate;
+  noise = c.noise.figures();
+  compliant = c.feet == PlantConfig::Feet::kCompliant;
+  const int n = robot.dof();
+
+  // Layout: joints, force sensors, IMU.
+  for (int i = 0; i < n; ++i)
+    layout.joints.push_back(robot.joints[robot.jointOfCoordinate(i)].name);
+
+  // Posture.
+  q_des = Eigen::VectorXd::Zero(n);
+  for (const auto& [name, value] : c.posture) {
+    const Joint& j = robot.joints[robot.jointIndex(name)];
+    if (j.isMimic())
+      throw std::invalid_argument("PlantConfig::posture: joint '" + name +
+                                  "' is a mimic joint; set its master instead");
+    q_des[j.coordinate] = value;
+  }
+  const std::vector<Eigen::Isometry3d> X_RB = robot.bodyPosesInRoot(q_des);
+
+  // Force sensors and foot bodies.
+  layout.force_sensors = c.force_sensors;
+  if (layout.force_sensors.empty() && robot.floating_base) {
+    if (robot.hasFrame("r_foot_ft_sensor") && robot.hasFrame("l_foot_ft_sensor")) {
+      layout.force_sensors = {{"r_foot_ft_sensor", "r_foot_ft_sensor"},
+                              {"l_foot_ft_sensor", "l_foot_ft_sensor"}};
+    } else {
+      double zmin = std::numeric_limits<double>::infinity();
+      std::vector<double> body_zmin(robot.bodies.size(), zmin);
+      for (size_t b = 0; b < robot.bodies.size(); ++b)
+        for (const auto& v : robot.bodies[b].hull_B.vertices)
+          body_zmin[b] = std::min(body_zmin[b], (X_RB[b] * v).z());
+      for (double z : body_zmin) zmin = std::min(zmin, z);
+      for (size_t b = 0; b < robot.bodies.size(); ++b) {
+        if (!(body_zmin[b] <= zmin + c.contact.mesh_tolerance)) continue;
+        std::string frame = robot.bodies[b].name;
+        for (const Frame& f : robot.frames)
+          if (f.body == static_cast<int>(b) &&
+              (contains(f.name, "ft") || contains(f.name, "fsensor") ||
+               contains(f.name, "force"))) {
+            frame = f.name;
+            break;
+          }
+        layout.force_sensors.push_back({frame, frame});
+      }
+    }
+  }
+  if (robot.floating_base && layout.force_sensors.empty())
+    throw std::invalid_argument("Plant: robot '" + robot.name +
+                                "' has a floating base but no force sensors (feet) were found; "
+                                "hint: set PlantConfig::force_sensors");
+  for (const ForceSensorSpec& fs : layout.force_sensors) {
+    const Frame& f = robot.frame(fs.frame);
+    Foot foot;
+    foot.body = f.body;
+    foot.X_BS = f.X_BF;
+    feet.push_back(foot);
+    foot_bodies.push_back(f.body);
+  }
+  // IMU.
+  layout.imu_frame = c.imu_frame;
+  if (layout.imu_frame.empty()) {
+    if (robot.hasFrame("imu_link")) {
+      layout.imu_frame = "imu_link";
+    } else {
+      layout.imu_frame = robot.bodies[0].name;
+      for (const Frame& f : robot.frames)
+        if (f.body == 0 && (contains(f.name, "imu") || contains(f.name, "gyro"))) {
+          layout.imu_frame = f.name;
+          break;
+        }
+    }
+  }
+  imu_body = robot.frame(layout.imu_frame).body;
+  X_BI = robot.frame(layout.imu_frame).X_BF;
+
+  // Foot contact points (body frame) and the placement of the root.
+  double zmin = std::numeric_limits<double>::infinity();
+  for (Foot& foot : feet) {
+    const Body& body = robot.bodies[foot.body];
+    std::vector<Eigen::Vector3d> pts;
+    const auto given = [&]() -> const std::vector<Eigen::Vector3d>* {
+      for (const auto& [link, points] : c.contact.points) {
+        const Frame& f = robot.frame(link);
+        if (f.body == foot.body) {
+          pts.clear();
+          for (const auto& p : points) pts.push_back(f.X_BF * p);
+          return &points;
+        }
+      }
+      return nullptr;
+    }();
+    if (!given) {
+      if (body.hull_B.vertices.empty())
+        throw std::invalid_argument("Plant: foot body '" + body.name +
+                                    "' has no mesh to take contact points from; hint: set "
+                                    "PlantConfig::contact.points['" +
+                                    body.name + "']");
+      std::vector<Eigen::Vector3d> v_R;
+      double zlow = std::numeric_limits<double>::infinity();
+      for (const auto& v : body.hull_B.vertices) zlow = std::min(zlow, (X_RB[foot.body] * v).z());
+      std::vector<Eigen::Vector3d> cand_B;
+      for (const auto& v : body.hull_B.vertices) {
+        const Eigen::Vector3d p = X_RB[foot.body] * v;
+        if (p.z() <= zlow + c.contact.mesh_tolerance) {
+          cand_B.push_back(v);
+          v_R.push_back(p);
+        }
+      }
+      const std::vector<int> h = hull2d(v_R);
+      const int m = static_cast<int>(h.size());
+      const int keep = std::min(m, std::max(1, c.contact.max_points_per_foot));
+      for (int i = 0; i < keep; ++i) pts.push_back(cand_B[h[(i * m) / keep]]);
+    }
+    if (pts.empty())
+      throw std::invalid_argument("Plant: no contact points for foot body '" + body.name + "'");
+    for (const auto& p : pts) {
+      FootPoint fp;
+      fp.p_B = toSim(p);
+      foot.points.push_back(fp);
+      foot.points_B.push_back(p);
+      zmin = std::min(zmin, (X_RB[foot.body] * p).z());
+    }
+  }
+  // Root placement: level, lowest contact point at z = 0, origin midway between the soles.
+  Eigen::Isometry3d X_WR = Eigen::Isometry3d::Identity();
+  if (robot.floating_base && !feet.empty()) {
+    Eigen::Vector3d mid = Eigen::Vector3d::Zero();
+    for (const Foot& foot : feet) {
+      Eigen::Vector3d ref = Eigen::Vector3d::Zero();
+      bool found = false;
+      for (const Frame& f : robot.frames)
+        if (f.body == foot.body && contains(f.name, "sole")) {
+          ref = X_RB[foot.body] * f.X_BF.translation();
+          found = true;
+          break;
+        }
+      if (!found) {
+        for (const auto& p : foot.points_B) ref += X_RB[foot.body] * p;
+        ref /= static_cast<double>(foot.points_B.size());
+      }
+      mid += ref;
+    }
+    mid /= static_cast<double>(feet.size());
+    X_WR.translation() = Eigen::Vector3d(-mid.x(), -mid.y(), -zmin);
+  }
+
+  // PD gains from the model at the posture.
+  const double g = c.gravity;
+  const double m_total = robot.totalMass();
+  std::vector<Eigen::Vector3d> c_W(robot.bodies.size());
+  for (size_t b = 0; b < robot.bodies.size(); ++b)
+    c_W[b] = X_RB[b] * robot.bodies[b].inertia.p_BBcm;
+  Eigen::Vector3d c_all = Eigen::Vector3d::Zero();
+  for (size_t b = 0; b < robot.bodies.size(); ++b) c_all += robot.bodies[b].inertia.mass * c_W[b];
+  std::vector<bool> on_leg(robot.joints.size(), false);
+  for (const Foot& foot : feet)
+    for (int j : robot.chainTo(foot.body)) on_leg[j] = true;
+  std::vector<double> inertia_about(robot.joints.size(), 0.0);
+  std::vector<double> kp_auto(robot.joints.size(), 0.0);
+  gains.assign(n, {});
+  pd.assign(n, {});
+  for (size_t k = 0; k < robot.joints.size(); ++k) {
+    const Joint& j = robot.joints[k];
+    const Eigen::Isometry3d X_RJ = X_RB[j.parent_body] * j.X_PJ;
+    const Eigen::Vector3d a = (X_RJ.linear() * j.axis_J).normalized();
+    const Eigen::Vector3d o = X_RJ.translation();
+    double m_out = 0, I = 0;
+    Eigen::Vector3d mc_out = Eigen::Vector3d::Zero();
+    for (size_t b = 0; b < robot.bodies.size(); ++b) {
+      if (!isDescendant(robot, static_cast<int>(b), j.child_body)) continue;
+      const SpatialInertia& in = robot.bodies[b].inertia;
+      m_out += in.mass;
+      mc_out += in.mass * c_W[b];
+      if (j.type == JointType::kPrismatic) {
+        I += in.mass;
+      } else {
+        const Eigen::Matrix3d R = X_RB[b].linear();
+        const Eigen::Vector3d r = c_W[b] - o;
+        I += a.dot(R * in.I_BBcm_B * R.transpose() * a) + in.mass * a.cross(r).squaredNorm();
+      }
+    }
+    // For a joint between the root and a foot, the foot stands and the rest of the robot turns.
+    if (on_leg[k] && j.type != JointType::kPrismatic) {
+      double I_rest = 0;
+      for (size_t b = 0; b < robot.bodies.size(); ++b) {
+        if (isDescendant(robot, static_cast<int>(b), j.child_body)) continue;
+        const SpatialInertia& in = robot.bodies[b].inertia;
+        const Eigen::Matrix3d R = X_RB[b].linear();
+        I_rest += a.dot(R * in.I_BBcm_B * R.transpose() * a) +
+                  in.mass * a.cross(c_W[b] - o).squaredNorm();
+      }
+      I = std::max(I, I_rest);
+    }
+    inertia_about[k] = I;
+    if (j.isMimic()) continue;
+    const auto dist = [&](const Eigen::Vector3d& p) { return a.cross(p - o).norm(); };
+    double moment = m_out > 0 ? m_out * dist(mc_out / m_out) : 0.0;
+    if (on_leg[k] && m_total - m_out > 0)
+      moment = std::max(moment, (m_total - m_out) * dist((c_all - mc_out) / (m_total - m_out)));
+    double kp;
+    if (j.type == JointType::kPrismatic)
+      kp = std::max(c.gains.kp_min, c.gains.stiffness_factor * g * m_out / 0.01);
+    else
+      kp = std::max(c.gains.kp_min, c.gains.stiffness_factor * g * moment);
+    kp_auto[k] = kp;
+  }
+  for (const auto& [name, gain] : c.gains.overrides) {
+    if (robot.joints[robot.jointIndex(name)].isMimic())
+      throw std::invalid_argument("PlantGains::overrides: joint '" + name +
+                                  "' is a mimic joint (it has no PD)");
+    (void)gain;
+  }
+
+  // Simbody system: the tree, gravity, our forces, welds.
+  detail::BuildOptions opts;
+  opts.regularize_massless = true;
+  detail::buildSimbodyRobot(robot, opts, &sb);
+  SimTK::Force::UniformGravity(sb.forces, sb.matter, SimTK::Vec3(0, 0, -g));
+  SimTK::Force::Custom(sb.forces, new PlantForces(this));
+  if (!compliant && robot.floating_base) {
+    for (Foot& foot : feet) {
+      const Eigen::Isometry3d X_WF = X_WR * X_RB[foot.body];
+      SimTK::Constraint::Weld weld(sb.matter.updGround(), toSim(X_WF), sb.bodies[foot.body],
+                                   SimTK::Transform());
+      foot.weld = weld.getConstraintIndex();
+    }
+  }
+  sb.system.realizeTopology();
+  SimTK::State state = sb.system.getDefaultState();
+  sb.system.realizeModel(state);
+  detail::indexState(robot, state, &sb);
+
+  // Initial state: posture at rest, placed.
+  RobotState x0 = RobotState::zero(robot);
+  x0.q = q_des;
+  x0.X_WB = X_WR;
+  detail::writeState(robot, sb, x0, &state);
+  sb.system.realize(state, SimTK::Stage::Position);
+
+  // Effective inertia of each joint's relative motion, 1 / (M^-1)_jj (floating, unconstrained):
+  // what the PD's stiffness and damping act on, so kd gives the intended damping ratio.
+  std::vector<double> inertia_eff(robot.joints.size(), 1e-9);
+  {
+    SimTK::Vector e(sb.nu, 0.0), out(sb.nu);
+    for (size_t k = 0; k < robot.joints.size(); ++k) {
+      e[sb.joint_u[k]] = 1.0;
+      sb.matter.multiplyByMInv(state, e, out);
+      e[sb.joint_u[k]] = 0.0;
+      const double minv = out[sb.joint_u[k]];
+      inertia_eff[k] = minv > 0 ? std::max(1.0 / minv, 1e-9) : 1e-9;
+    }
+  }
+  // Damping acts on the inertia the joint moves: the effective one for explicit integrators (their
+  // step is bounded by kd / inertia), the larger one it carries for the implicit integrator.
+  const bool implicit = c.integrator == PlantConfig::Integrator::kCPodes;
+  std::vector<double> inertia_damped(robot.joints.size());
+  for (size_t k = 0; k < robot.joints.size(); ++k)
+    inertia_damped[k] = implicit ? std::max(inertia_eff[k], inertia_about[k]) : inertia_eff[k];
+  for (size_t k = 0; k < robot.joints.size(); ++k) {
+    const Joint& j = robot.joints[k];
+    if (j.isMimic()) continue;
+    const double kp = std::max(kp_auto[k], c.gains.omega_min * c.gains.omega_min * inertia_eff[k]);
+    PlantGains::Gain gain{kp, 2.0 * c.gains.damping_ratio * std::sqrt(kp * inertia_damped[k])};
+    if (auto it = c.gains.overrides.find(j.name); it != c.gains.overrides.end()) gain = it->second;
+    gains[j.coordinate] = gain;
+  }
+
+  for (size_t k = 0; k < robot.joints.size(); ++k) {
+    const Joint& j = robot.joints[k];
+    if (j.isMimic()) continue;
+    PdJoint& p = pd[j.coordinate];
+    p.q = sb.joint_q[k];
+    p.u = sb.joint_u[k];
+    p.kp = gains[j.coordinate].kp;
+    p.kd = gains[j.coordinate].kd;
+    p.q_des = q_des[j.coordinate];
+  }
+  // Joint friction.
+  for (const auto& [name, jf] : c.joint_friction) {
+    const int k = robot.jointIndex(name);
+    if (!(jf.coulomb >= 0 && jf.viscous >= 0 && jf.static_friction >= 0 && jf.stiffness >= 0))
+      throw std::invalid_argument("PlantConfig::joint_friction['" + name +
+                                  "']: coulomb, viscous, static_friction and stiffness must be "
+                                  ">= 0");
+    if (jf.static_friction > 0 && jf.static_friction < jf.coulomb)
+      throw std::invalid_argument("PlantConfig::joint_friction['" + name + "']: static_friction " +
+                                  std::to_string(jf.static_friction) + " is below coulomb " +
+                                  std::to_string(jf.coulomb));
+    const Joint& j = robot.joints[k];
+    FrictionJoint fj;
+    fj.q = sb.joint_q[k];
+    fj.u = sb.joint_u[k];
+    fj.coulomb = jf.coulomb;
+    fj.viscous = jf.viscous;
+    fj.stat = std::max(jf.static_friction, jf.coulomb);
+    const int master = j.isMimic() ? j.mimic.master : static_cast<int>(k);
+    const double kp = gains[robot.joints[master].coordinate].kp;
+    fj.k = jf.stiffness > 0 ? jf.stiffness : 20.0 * kp;
+    fj.d = 2.0 * 0.7 * std::sqrt(fj.k * inertia_eff[k]);
+    fj.anchor = j.isMimic()
+                    ? j.mimic.multiplier * q_des[robot.joints[master].coordinate] + j.mimic.offset
+                    : q_des[j.coordinate];
+    if (fj.coulomb > 0 || fj.viscous > 0 || fj.stat > 0) friction.push_back(fj);
+  }
+  // External forces.
+  for (size_t i = 0; i < c.contacts.size(); ++i) {
+    const ExternalForce& e = c.contacts[i];
+    const std::string where = "PlantConfig::contacts[" + std::to_string(i) + "]";
+    if (!robot.hasFrame(e.link))
+      throw std::invalid_argument(where + ": unknown link '" + e.link + "'");
+    if (!(e.start >= 0) || !(e.ramp >= 0) || !(e.end > e.start))
+      throw std::invalid_argument(where + ": expected 0 <= start < end and ramp >= 0, got start " +
+                                  std::to_string(e.start) + ", end " + std::to_string(e.end) +
+                                  ", ramp " + std::to_string(e.ramp));
+    if (e.turns && !std::isfinite(e.end))
+      throw std::invalid_argument(where + ": a turning force needs a finite end");
+    const Frame& f = robot.frame(e.link);
+    ExtForce x;
+    x.spec = e;
+    x.body = f.body;
+    x.p_B = f.X_BF * e.p_L;
+    x.R_BL = f.X_BF.linear();
+    ext.push_back(x);
+  }
+
+  // Contact parameters.
+  int npoints = 0;
+  for (const Foot& foot : feet) npoints += static_cast<int>(foot.points.size());
+  const double weight = m_total * g;
+  k_n = c.contact.stiffness > 0 ? c.contact.stiffness
+                                : weight / (std::max(npoints, 1) * c.contact.sink);
+  c_n = c.contact.dissipation;
+  k_t = c.contact.tangential_stiffness > 0 ? c.contact.tangential_stiffness : k_n;
+  d_t = 2.0 * 0.3 * std::sqrt(k_t * m_total / std::max(npoints, 1));
+
+  // Noise: per-joint torque bias, drawn once.
+  torque_bias = Eigen::VectorXd::Zero(n);
+  for (int i = 0; i < n; ++i) torque_bias[i] = gauss(noise.torque_bias);
+
+  // Friction anchors where the points start.
+  for (Foot& foot : feet)
+    for (FootPoint& fp : foot.points) {
+      const SimTK::Vec3 p = sb.bodies[foot.body].findStationLocationInGround(state, fp.p_B);
+      fp.anchor_W = SimTK::Vec2(p[0], p[1]);
+    }
+
+  switch (c.integrator) {
+    case PlantConfig::Integrator::kRungeKutta3:
+      integ = std::make_unique<SimTK::RungeKutta3Integrator>(sb.system);
+      break;
+    case PlantConfig::Integrator::kSemiExplicitEuler2:
+      integ = std::make_unique<SimTK::SemiExplicitEuler2Integrator>(sb.system);
+      break;
+    case PlantConfig::Integrator::kCPodes:
+      integ = std::make_unique<SimTK::CPodesIntegrator>(sb.system, SimTK::CPodes::BDF,
+                                                        SimTK::CPodes::Newton);
+      break;
+    default:
+      integ = std::make_unique<SimTK::RungeKuttaMersonIntegrator>(sb.system);
+  }
+  integ->setAccuracy(c.accuracy);
+  integ->setAllowInterpolation(false);
+  integ->setMaximumStepSize(period);
+  integ->setReturnEveryInternalStep(false);
+  integ->initialize(state);
+}
+
+void Plant::Impl::advance() {
+  ++period_index;
+  const double t_next = static_cast<double>(period_index) * period;
+  while (integ->getTime() < t_next) integ->stepTo(t_next, t_next);
+  if (updateFriction(integ->getState())) {
+    SimTK::State& s = integ->updAdvancedState();
+    s.invalidateAllCacheAtOrAbove(SimTK::Stage::Dynamics);
+    integ->reinitialize(SimTK::Stage::Dynamics, false);
+  }
+}
+
+void Plant::Impl::placeAndSettle() {
+  const long n = std::lround(config.settle_time / period);
+  // Base damping with a time constant of 1/20 s for the whole robot's translation and rotation.
+  const double m = std::max(robot.totalMass(), 1e-3);
+  settle_c_lin = 20.0 * m;
+  settle_c_ang = 20.0 * m * 0.1;
+  base_damping = n > 0;
+  settling = true;
+  // Hold the base damped for the first 80 % of the settling time, then let it go.
+  const long release = (n * 4) / 5;
+  for (long i = 0; i < n; ++i) {
+    if (i == release && base_damping) {
+      base_damping = false;
+      SimTK::State& s = integ->updAdvancedState();
+      s.invalidateAllCacheAtOrAbove(SimTK::Stage::Dynamics);
+      integ->reinitialize(SimTK::Stage::Dynamics, false);
+    }
+    advance();
+  }
+  base_damping = false;
+  settling = false;
+  t_offset = static_cast<double>(period_index) * period;
+  SimTK::State& s = integ->updAdvancedState();
+  s.invalidateAllCacheAtOrAbove(SimTK::Stage::Dynamics);
+  integ->reinitialize(SimTK::Stage::Dynamics, false);
+}
+
+void Plant::Impl::sampleInto(SensorFrame* sensors, TruthFrame* truth) {
+  SimTK::State& s = integ->updAdvancedState();
+  sb.system.realize(s, SimTK::Stage::Acceleration);
+  const double t = static_cast<double>(sample) * period;
+  const int n = robot.dof();
+  if (sensors) {
+    if (sensors->q.size() != n || sensors->wrenches.size() != layout.force_sensors.size())
+      sensors->resize(layout);
+    sensors->t = t;
+    for (int i = 0; i < n; ++i) {
+      const PdJoint& p = pd[i];
+      double q = s.getQ()[p.q] + gauss(noise.encoder_noise);
+      if (noise.encoder_resolution > 0)
+        q = std::round(q / noise.encoder_resolution) * noise.encoder_resolution;
+      sensors->q[i] = q;
+      sensors->dq[i] = s.getU()[p.u] + gauss(noise.velocity_noise);
+      sensors->tau[i] = pdTorque(p, s) + torque_bias[i] + gauss(noise.torque_noise);
+    }
+    for (size_t k = 0; k < feet.size(); ++k) {
+      SimTK::SpatialVec F;
+      footWrenchW(static_cast<int>(k), s, &F);
+      const Eigen::Isometry3d X_WB = toEigen(sb.bodies[feet[k].body].getBodyTransform(s));
+      const Eigen::Isometry3d X_WS = X_WB * feet[k].X_BS;
+      const Eigen::Vector3d f_W = toEigen(F[1]);
+      const Eigen::Vector3d tau_So_W =
+          toEigen(F[0]) - (X_WS.translation() - X_WB.translation()).cross(f_W);
+      WrenchReading& w = sensors->wrenches[k];
+      w.f_S = X_WS.linear().transpose() * f_W;
+      w.tau_S = X_WS.linear().transpose() * tau_So_W;
+      for (int i = 0; i < 3; ++i) w.f_S[i] += gauss(noise.ft_force_noise);
+      for (int i = 0; i < 3; ++i) w.tau_S[i] += gauss(noise.ft_torque_noise);
+    }
+    const SimTK::MobilizedBody& mb = sb.bodies[imu_body];
+    const Eigen::Isometry3d X_WI = toEigen(mb.getBodyTransform(s)) * X_BI;
+    const Eigen::Matrix3d R_IW = X_WI.linear().transpose();
+    Eigen::Quaterniond q_WI(X_WI.linear());
+    if (noise.orientation_noise > 0) {
+      Eigen::Vector3d e;
+      for (int i = 0; i < 3; ++i) e[i] = gauss(noise.orientation_noise);
+      if (e.norm() > 0)
+        q_WI = q_WI * Eigen::Quaterniond(Eigen::AngleAxisd(e.norm(), e.normalized()));
+    }
+    sensors->imu.q_WI = q_WI.normalized();
+    sensors->imu.w_WI_I = R_IW * toEigen(mb.getBodyAngularVelocity(s));
+    const Eigen::Vector3d a_W =
+        toEigen(mb.findStationAccelerationInGround(s, toSim(Eigen::Vector3d(X_BI.translation()))));
+    sensors->imu.a_I = R_IW * (a_W - Eigen::Vector3d(0, 0, -config.gravity));
+    for (int i = 0; i < 3; ++i) sensors->imu.w_WI_I[i] += gauss(noise.gyro_noise);
+    for (int i = 0; i < 3; ++i) sensors->imu.a_I[i] += gauss(noise.accel_noise);
+  }
+  if (truth) {
+    truth->t = t;
+    truth->contacts.clear();
+    for (size_t i = 0; i < ext.size(); ++i) {
+      const ExtForce& e = ext[i];
+      if (!e.spec.active(t)) continue;
+      ContactTruth ct;
+      ct.contact = static_cast<int>(i);
+      ct.body = e.body;
+      ct.p_BC = e.p_B;
+      ct.p_WC = toEigen(sb.bodies[e.body].findStationLocationInGround(s, toSim(e.p_B)));
+      ct.f_W = toEigen(forceW(e, s, t));
+      truth->contacts.push_back(ct);
+    }
+    truth->X_WB = toEigen(sb.bodies[0].getBodyTransform(s));
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Plant
+
+Plant::Plant(const RobotModel& robot, const PlantConfig& config)
+    : impl_(std::make_unique<Impl>(robot, config)) {
+  impl_->build();
+  impl_->placeAndSettle();
+}
+
+Plant::~Plant() = default;
+
+const SensorLayout& Plant::layout() const { return impl_->layout; }
+const RobotModel& Plant::robot() const { return impl_->robot; }
+const PlantConfig& Plant::config() const { return impl_->config; }
+double Plant::time() const { return static_cast<double>(impl_->sample) * impl_->period; }
+
+void Plant::step(SensorFrame* sensors, TruthFrame* truth) {
+  impl_->sampleInto(sensors, truth);
+  impl_->advance();
+  ++impl_->sample;
+}
+
+void Plant::run(double t_end, std::vector<SensorFrame>* sensors, std::vector<TruthFrame>* truth) {
+  SensorFrame s;
+  TruthFrame tr;
+  while (time() < t_end - 1e-9 * impl_->period) {
+    step(sensors ? &s : nullptr, truth ? &tr : nullptr);
+    if (sensors) sensors->push_back(s);
+    if (truth) truth->push_back(tr);
+  }
+}
+
+RobotState Plant::trueState() const {
+  RobotState x;
+  detail::readState(impl_->robot, impl_->sb, impl_->integ->getState(), &x);
+  return x;
+}
+
+const std::vector<PlantGains::Gain>& Plant::gains() const { return impl_->gains; }
+const Eigen::VectorXd& Plant::postureQ() const { return impl_->q_des; }
+const std::vector<int>& Plant::footBodies() const { return impl_->foot_bodies; }
+const std::vector<Eigen::Vector3d>& Plant::footPoints(int k) const {
+  return impl_->feet.at(k).points_B;
+}
+
+}  // namespace proprio

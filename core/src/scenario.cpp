@@ -1,0 +1,704 @@
+#include "proprio/core/scenario.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+namespace proprio {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string num(double v) {
+  std::ostringstream os;
+  os << v;
+  return os.str();
+}
+
+size_t editDistance(const std::string& a, const std::string& b) {
+  std::vector<size_t> row(b.size() + 1);
+  for (size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (size_t i = 1; i <= a.size(); ++i) {
+    size_t diag = row[0];
+    row[0] = i;
+    for (size_t j = 1; j <= b.size(); ++j) {
+      const size_t up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diag + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diag = up;
+    }
+  }
+  return row[b.size()];
+}
+
+/// "did you mean 'x'?" when a candidate is close, else a few of the candidates.
+std::string hint(const std::string& name, const std::vector<std::string>& candidates,
+                 const std::string& what) {
+  if (candidates.empty()) return "it has no " + what;
+  const std::string* best = &candidates.front();
+  size_t best_d = editDistance(name, *best);
+  for (const auto& c : candidates) {
+    const size_t d = editDistance(name, c);
+    if (d < best_d) best = &c, best_d = d;
+  }
+  if (best_d <= std::max<size_t>(2, name.size() / 3)) return "did you mean '" + *best + "'?";
+  const std::string* containing = nullptr;
+  for (const auto& c : candidates)
+    if (c.find(name) != std::string::npos && (!containing || c.size() < containing->size()))
+      containing = &c;
+  if (containing) return "did you mean '" + *containing + "'?";
+  std::string list;
+  for (size_t i = 0; i < candidates.size() && i < 8; ++i) list += (i ? ", " : "") + candidates[i];
+  if (candidates.size() > 8) list += ", ...";
+  return what + " are: " + list;
+}
+
+std::string describe(const YAML::Node& n) {
+  if (!n.IsDefined() || n.IsNull()) return "nothing";
+  if (n.IsSequence()) return "a list of " + std::to_string(n.size()) + " items";
+  if (n.IsMap()) return "a mapping";
+  return "'" + n.Scalar() + "'";
+}
+
+int lineOf(const YAML::Node& n) {
+  const YAML::Mark m = n.Mark();
+  return m.line >= 0 ? m.line + 1 : 0;
+}
+
+/// Reads one YAML document into a Scenario, naming file, line and key path in every refusal.
+class Parser {
+ public:
+  Parser(Scenario* sc, std::string base_dir) : sc_(sc), base_dir_(std::move(base_dir)) {}
+
+  [[noreturn]] void fail(const std::string& path, const std::string& msg) const {
+    throw ScenarioError(sc_->where(path) + ": " + msg);
+  }
+
+  /// Refuses a non-mapping and unknown or repeated keys; records the line of every key.
+  void checkKeys(const YAML::Node& map, const std::string& path,
+                 const std::vector<std::string>& known) {
+    if (!map.IsMap()) fail(path, "expected a mapping, got " + describe(map));
+    std::set<std::string> seen;
+    for (auto it = map.begin(); it != map.end(); ++it) {
+      if (!it->first.IsScalar()) fail(path, "expected text keys, got " + describe(it->first));
+      const std::string key = it->first.Scalar();
+      const std::string sub = join(path, key);
+      sc_->lines[sub] = lineOf(it->first);
+      if (!seen.insert(key).second) fail(sub, "key given twice");
+      if (std::find(known.begin(), known.end(), key) == known.end()) {
+        std::string list;
+        for (const auto& k : known) list += (list.empty() ? "" : ", ") + k;
+        fail(sub, "unknown key (hint: " + hint(key, known, "known keys") + "; " + path +
+                      (path.empty() ? "" : " ") + "takes " + list + ")");
+      }
+    }
+  }
+
+  /// Records the lines of the keys of a free-form mapping (names checked later).
+  void recordKeys(const YAML::Node& map, const std::string& path) {
+    if (!map.IsMap()) fail(path, "expected a mapping, got " + describe(map));
+    std::set<std::string> seen;
+    for (auto it = map.begin(); it != map.end(); ++it) {
+      if (!it->first.IsScalar()) fail(path, "expected text keys, got " + describe(it->first));
+      const std::string sub = join(path, it->first.Scalar());
+      sc_->lines[sub] = lineOf(it->first);
+      if (!seen.insert(it->first.Scalar()).second) fail(sub, "key given twice");
+    }
+  }
+
+  static std::string join(const std::string& path, const std::string& key) {
+    return path.empty() ? key : path + "." + key;
+  }
+
+  void requireKey(const YAML::Node& map, const std::string& path, const std::string& key) {
+    if (!map[key]) fail(path, "missing required key '" + key + "'");
+  }
+
+  double number(const YAML::Node& n, const std::string& path, const std::string& unit) {
+    if (!n.IsScalar()) fail(path, "expected a number" + unit + ", got " + describe(n));
+    double v = 0.0;
+    try {
+      v = n.as<double>();
+    } catch (const YAML::Exception&) {
+      fail(path, "expected a number" + unit + ", got " + describe(n));
+    }
+    if (!std::isfinite(v)) fail(path, "expected a finite number" + unit + ", got " + describe(n));
+    return v;
+  }
+
+  double positive(const YAML::Node& n, const std::string& path, const std::string& unit) {
+    const double v = number(n, path, unit);
+    if (!(v > 0.0)) fail(path, "expected a positive number" + unit + ", got " + describe(n));
+    return v;
+  }
+
+  double nonNegative(const YAML::Node& n, const std::string& path, const std::string& unit) {
+    const double v = number(n, path, unit);
+    if (v < 0.0) fail(path, "expected a number >= 0" + unit + ", got " + describe(n));
+    return v;
+  }
+
+  std::uint64_t unsignedInteger(const YAML::Node& n, const std::string& path) {
+    const std::string what = "expected a non-negative integer, got " + describe(n);
+    if (!n.IsScalar()) fail(path, what);
+    const std::string s = n.Scalar();
+    if (s.empty() || s.size() > 19 ||
+        !std::all_of(s.begin(), s.end(), [](char c) { return c >= '0' && c <= '9'; }))
+      fail(path, what);
+    return std::stoull(s);
+  }
+
+  bool boolean(const YAML::Node& n, const std::string& path) {
+    if (n.IsScalar()) {
+      const std::string& v = n.Scalar();
+      if (v == "true") return true;
+      if (v == "false") return false;
+    }
+    fail(path, "expected true or false, got " + describe(n));
+  }
+
+  std::string text(const YAML::Node& n, const std::string& path) {
+    if (!n.IsScalar() || n.Scalar().empty()) fail(path, "expected a name, got " + describe(n));
+    return n.Scalar();
+  }
+
+  std::string choice(const YAML::Node& n, const std::string& path,
+                     const std::vector<std::string>& choices) {
+    std::string list;
+    for (const auto& c : choices) list += (list.empty() ? "" : ", ") + c;
+    if (!n.IsScalar()) fail(path, "expected one of " + list + ", got " + describe(n));
+    const std::string v = n.Scalar();
+    if (std::find(choices.begin(), choices.end(), v) == choices.end())
+      fail(path, "expected one of " + list + ", got '" + v +
+                     "' (hint: " + hint(v, choices, "choices") + ")");
+    return v;
+  }
+
+  Eigen::Vector3d vec3(const YAML::Node& n, const std::string& path, const std::string& unit) {
+    if (!n.IsSequence() || n.size() != 3)
+      fail(path, "expected a list of 3 numbers [x, y, z]" + unit + ", got " + describe(n));
+    Eigen::Vector3d v;
+    for (int i = 0; i < 3; ++i) v[i] = number(n[i], path + "[" + std::to_string(i) + "]", unit);
+    return v;
+  }
+
+  std::string resolvePath(const std::string& p) const {
+    fs::path path(p);
+    if (path.is_relative()) path = fs::path(base_dir_) / path;
+    return path.lexically_normal().string();
+  }
+
+  void parse(const YAML::Node& root) {
+    if (!root.IsDefined() || root.IsNull()) fail("", "the scenario is empty");
+    checkKeys(root, "",
+              {"description", "robot", "simulation", "sensors", "contacts", "observer",
+               "observer_variants"});
+    if (root["description"] && !root["description"].IsScalar())
+      fail("description", "expected text, got " + describe(root["description"]));
+    requireKey(root, "", "robot");
+    requireKey(root, "", "simulation");
+    parseRobot(root["robot"]);
+    parseSimulation(root["simulation"]);
+    if (root["sensors"]) parseSensors(root["sensors"]);
+    if (root["contacts"]) parseContacts(root["contacts"]);
+    if (root["observer"]) sc_->observer = parseObserver(root["observer"], "observer", false);
+    if (root["observer_variants"]) {
+      parseVariants(root["observer_variants"]);
+    } else {
+      sc_->variants.push_back({"", sc_->observer});
+    }
+  }
+
+  void parseRobot(const YAML::Node& n) {
+    checkKeys(n, "robot", {"urdf", "packages", "posture", "force_sensors", "imu_link"});
+    requireKey(n, "robot", "urdf");
+    ScenarioRobot& r = sc_->robot;
+    r.urdf = resolvePath(text(n["urdf"], "robot.urdf"));
+    if (const YAML::Node p = n["packages"]) {
+      recordKeys(p, "robot.packages");
+      for (auto it = p.begin(); it != p.end(); ++it)
+        r.packages[it->first.Scalar()] =
+            resolvePath(text(it->second, "robot.packages." + it->first.Scalar()));
+    }
+    if (const YAML::Node p = n["posture"]) {
+      recordKeys(p, "robot.posture");
+      for (auto it = p.begin(); it != p.end(); ++it)
+        r.posture[it->first.Scalar()] =
+            number(it->second, "robot.posture." + it->first.Scalar(), " (rad)");
+    }
+    if (const YAML::Node s = n["force_sensors"]) {
+      if (!s.IsSequence() || s.size() == 0)
+        fail("robot.force_sensors", "expected a list of {name, link}, got " + describe(s));
+      std::set<std::string> names;
+      for (size_t i = 0; i < s.size(); ++i) {
+        const std::string path = "robot.force_sensors[" + std::to_string(i) + "]";
+        sc_->lines[path] = lineOf(s[i]);
+        checkKeys(s[i], path, {"name", "link"});
+        requireKey(s[i], path, "name");
+        requireKey(s[i], path, "link");
+        ScenarioForceSensor f{text(s[i]["name"], path + ".name"),
+                              text(s[i]["link"], path + ".link")};
+        if (!names.insert(f.name).second)
+          fail(path + ".name", "sensor '" + f.name + "' is listed twice");
+        r.force_sensors.push_back(f);
+      }
+    }
+    if (n["imu_link"]) r.imu_link = text(n["imu_link"], "robot.imu_link");
+  }
+
+  void parseSimulation(const YAML::Node& n) {
+    checkKeys(n, "simulation",
+              {"duration", "rate", "seed", "feet", "joint_friction", "model_error"});
+    requireKey(n, "simulation", "duration");
+    ScenarioSimulation& s = sc_->simulation;
+    s.duration = positive(n["duration"], "simulation.duration", " (s)");
+    if (n["rate"]) s.rate = positive(n["rate"], "simulation.rate", " (Hz)");
+    if (n["seed"]) s.seed = unsignedInteger(n["seed"], "simulation.seed");
+    if (n["feet"])
+      s.feet = choice(n["feet"], "simulation.feet", {"compliant", "welded"}) == "welded"
+                   ? ScenarioSimulation::Feet::kWelded
+                   : ScenarioSimulation::Feet::kCompliant;
+    if (const YAML::Node f = n["joint_friction"]) {
+      recordKeys(f, "simulation.joint_friction");
+      for (auto it = f.begin(); it != f.end(); ++it) {
+        const std::string path = "simulation.joint_friction." + it->first.Scalar();
+        checkKeys(it->second, path, {"coulomb", "viscous", "static", "stiffness"});
+        JointFriction fr;
+        if (it->second["coulomb"])
+          fr.coulomb = nonNegative(it->second["coulomb"], path + ".coulomb", " (N m)");
+        if (it->second["viscous"])
+          fr.viscous = nonNegative(it->second["viscous"], path + ".viscous", " (N m s/rad)");
+        if (it->second["static"])
+          fr.static_friction = nonNegative(it->second["static"], path + ".static", " (N m)");
+        if (it->second["stiffness"])
+          fr.stiffness = nonNegative(it->second["stiffness"], path + ".stiffness", " (N m/rad)");
+        if (fr.static_friction > 0.0 && fr.static_friction < fr.coulomb)
+          fail(path + ".static", "static friction (" + num(fr.static_friction) +
+                                     " N m) must be at least the coulomb friction (" +
+                                     num(fr.coulomb) + " N m)");
+        s.joint_friction[it->first.Scalar()] = fr;
+      }
+    }
+    if (n["model_error"]) {
+      s.model_error = nonNegative(n["model_error"], "simulation.model_error", " (percent)");
+      if (s.model_error >= 100.0)
+        fail("simulation.model_error",
+             "expected a percentage below 100, got " + describe(n["model_error"]));
+    }
+  }
+
+  void parseSensors(const YAML::Node& n) {
+    checkKeys(n, "sensors", {"noise"});
+    const YAML::Node noise = n["noise"];
+    if (!noise) return;
+    const std::vector<std::string> presets{"none", "realistic"};
+    auto preset = [](const std::string& v) {
+      return v == "realistic" ? ScenarioSensors::Noise::kRealistic : ScenarioSensors::Noise::kNone;
+    };
+    if (noise.IsScalar()) {
+      sc_->sensors.noise = preset(choice(noise, "sensors.noise", presets));
+      return;
+    }
+    std::vector<std::string> known{"preset"};
+    for (const auto& c : noiseChannels()) known.push_back(c);
+    checkKeys(noise, "sensors.noise", known);
+    if (noise["preset"])
+      sc_->sensors.noise = preset(choice(noise["preset"], "sensors.noise.preset", presets));
+    for (const auto& c : noiseChannels())
+      if (noise[c])
+        sc_->sensors.noise_overrides[c] =
+            nonNegative(noise[c], "sensors.noise." + c, " (standard deviation)");
+  }
+
+  void parseContacts(const YAML::Node& n) {
+    if (!n.IsSequence()) fail("contacts", "expected a list of contacts, got " + describe(n));
+    const double duration = sc_->simulation.duration;
+    for (size_t i = 0; i < n.size(); ++i) {
+      const std::string path = "contacts[" + std::to_string(i) + "]";
+      const YAML::Node c = n[i];
+      sc_->lines[path] = lineOf(c);
+      checkKeys(c, path,
+                {"name", "link", "point", "force", "frame", "start", "end", "ramp", "turn_to"});
+      for (const char* key : {"link", "point", "force", "start", "end"}) requireKey(c, path, key);
+      ScenarioContact k;
+      k.link = text(c["link"], path + ".link");
+      k.name = c["name"] ? text(c["name"], path + ".name") : k.link;
+      k.p_L = vec3(c["point"], path + ".point", " (m, in the link frame)");
+      k.f = vec3(c["force"], path + ".force", " (N)");
+      if (c["frame"])
+        k.in_link_frame = choice(c["frame"], path + ".frame", {"world", "link"}) == "link";
+      k.start = nonNegative(c["start"], path + ".start", " (s)");
+      k.end = number(c["end"], path + ".end", " (s)");
+      if (!(k.end > k.start))
+        fail(path + ".end",
+             "expected an end after start (" + num(k.start) + " s), got " + describe(c["end"]));
+      if (k.end > duration)
+        fail(path + ".end", "the contact ends at " + num(k.end) +
+                                " s, after simulation.duration (" + num(duration) + " s)");
+      if (c["ramp"]) {
+        k.ramp = nonNegative(c["ramp"], path + ".ramp", " (s)");
+        if (2.0 * k.ramp > k.end - k.start)
+          fail(path + ".ramp", "a ramp of " + num(k.ramp) + " s up and down does not fit in [" +
+                                   num(k.start) + ", " + num(k.end) + "] s");
+      }
+      if (c["turn_to"]) k.turn_to = vec3(c["turn_to"], path + ".turn_to", " (N)");
+      sc_->contacts.push_back(k);
+    }
+  }
+
+  ScenarioObserver parseObserver(const YAML::Node& n, const std::string& path, bool variant) {
+    std::vector<std::string> known{
+        "threshold",       "residual",         "isolation",      "rows",
+        "surface",         "selection",        "release_ratio",  "debounce",
+        "filter_cutoff",   "filter_damping",   "delay_matching", "momentum_gain",
+        "joint_threshold", "joint_thresholds", "joint_friction", "friction_margin"};
+    if (variant) known.insert(known.begin(), "name");
+    checkKeys(n, path, known);
+    ScenarioObserver o;
+    if (const YAML::Node t = n["threshold"]) {
+      const std::string key = path + ".threshold";
+      if (t.IsScalar() && !t.Scalar().empty() && t.Scalar().back() == '%') {
+        YAML::Node pct(t.Scalar().substr(0, t.Scalar().size() - 1));
+        double v = 0.0;
+        try {
+          v = pct.as<double>();
+        } catch (const YAML::Exception&) {
+          fail(key, "expected a force (N) or a percentage of the robot's weight ('1.5%'), got " +
+                        describe(t));
+        }
+        if (!(v > 0.0) || !std::isfinite(v))
+          fail(key, "expected a positive percentage, got " + describe(t));
+        o.threshold_ratio = v / 100.0;
+      } else {
+        o.threshold_abs = positive(t, key, " (N, or a percentage of the weight such as '1.5%')");
+      }
+    }
+    auto opt = [&](const char* key, std::optional<std::string>* out,
+                   const std::vector<std::string>& choices) {
+      if (n[key]) *out = choice(n[key], path + "." + key, choices);
+    };
+    opt("residual", &o.residual, {"acceleration", "momentum"});
+    opt("isolation", &o.isolation, {"paper", "robust"});
+    opt("rows", &o.rows, {"chain", "all"});
+    opt("surface", &o.surface, {"mesh", "hull", "subtree"});
+    opt("selection", &o.selection, {"push", "pull", "nearest"});
+    if (n["release_ratio"]) {
+      o.release_ratio = positive(n["release_ratio"], path + ".release_ratio", "");
+      if (*o.release_ratio > 1.0)
+        fail(path + ".release_ratio",
+             "expected a ratio in (0, 1], got " + describe(n["release_ratio"]));
+    }
+    if (n["debounce"]) {
+      const std::uint64_t d = unsignedInteger(n["debounce"], path + ".debounce");
+      if (d > 1000000) fail(path + ".debounce", "expected at most 1000000 samples");
+      o.debounce = static_cast<int>(d);
+    }
+    if (n["filter_cutoff"])
+      o.filter_cutoff = positive(n["filter_cutoff"], path + ".filter_cutoff", " (Hz)");
+    if (n["filter_damping"])
+      o.filter_damping = positive(n["filter_damping"], path + ".filter_damping", "");
+    if (n["delay_matching"])
+      o.delay_matching = boolean(n["delay_matching"], path + ".delay_matching");
+    if (n["friction_margin"])
+      o.friction_margin = positive(n["friction_margin"], path + ".friction_margin", "");
+    for (const char* key : {"joint_thresholds", "joint_friction"}) {
+      const YAML::Node m = n[key];
+      if (!m) continue;
+      const std::string sub = path + "." + key;
+      recordKeys(m, sub);
+      std::map<std::string, double> values;
+      for (auto it = m.begin(); it != m.end(); ++it)
+        values[it->first.Scalar()] =
+            nonNegative(it->second, sub + "." + it->first.Scalar(), " (N m)");
+      (std::string(key) == "joint_thresholds" ? o.joint_thresholds : o.joint_friction) = values;
+    }
+    if (n["momentum_gain"])
+      o.momentum_gain = positive(n["momentum_gain"], path + ".momentum_gain", " (1/s)");
+    if (n["joint_threshold"])
+      o.joint_threshold = positive(n["joint_threshold"], path + ".joint_threshold", " (N m)");
+    return o;
+  }
+
+  void parseVariants(const YAML::Node& n) {
+    if (!n.IsSequence() || n.size() == 0)
+      fail("observer_variants", "expected a list of {name, observer keys...}, got " + describe(n));
+    std::set<std::string> names;
+    for (size_t i = 0; i < n.size(); ++i) {
+      const std::string path = "observer_variants[" + std::to_string(i) + "]";
+      sc_->lines[path] = lineOf(n[i]);
+      const ScenarioObserver over = parseObserver(n[i], path, true);
+      requireKey(n[i], path, "name");
+      const std::string name = text(n[i]["name"], path + ".name");
+      if (!std::all_of(name.begin(), name.end(), [](char c) {
+            return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-';
+          }))
+        fail(path + ".name",
+             "expected letters, digits, '_' or '-' (it names output files), got '" + name + "'");
+      if (!names.insert(name).second) fail(path + ".name", "variant '" + name + "' given twice");
+      sc_->variants.push_back({name, sc_->observer.mergedWith(over)});
+    }
+  }
+
+ private:
+  Scenario* sc_;
+  std::string base_dir_;
+};
+
+std::vector<std::string> frameNames(const RobotModel& robot) {
+  std::vector<std::string> names;
+  for (const auto& f : robot.frames) names.push_back(f.name);
+  return names;
+}
+
+std::vector<std::string> jointNames(const RobotModel& robot) {
+  std::vector<std::string> names;
+  for (const auto& j : robot.joints) names.push_back(j.name);
+  return names;
+}
+
+}  // namespace
+
+ScenarioObserver ScenarioObserver::mergedWith(const ScenarioObserver& over) const {
+  ScenarioObserver o = *this;
+  auto take = [](auto& dst, const auto& src) {
+    if (src) dst = src;
+  };
+  if (over.threshold_abs || over.threshold_ratio) {
+    o.threshold_abs = over.threshold_abs;
+    o.threshold_ratio = over.threshold_ratio;
+  }
+  take(o.residual, over.residual);
+  take(o.isolation, over.isolation);
+  take(o.rows, over.rows);
+  take(o.surface, over.surface);
+  take(o.selection, over.selection);
+  take(o.release_ratio, over.release_ratio);
+  take(o.debounce, over.debounce);
+  take(o.filter_cutoff, over.filter_cutoff);
+  take(o.filter_damping, over.filter_damping);
+  take(o.delay_matching, over.delay_matching);
+  take(o.momentum_gain, over.momentum_gain);
+  take(o.joint_threshold, over.joint_threshold);
+  take(o.joint_thresholds, over.joint_thresholds);
+  take(o.joint_friction, over.joint_friction);
+  take(o.friction_margin, over.friction_margin);
+  return o;
+}
+
+std::string Scenario::where(const std::string& key) const {
+  std::string k = key;
+  int line = 0;
+  while (true) {
+    auto it = lines.find(k);
+    if (it != lines.end() && it->second > 0) {
+      line = it->second;
+      break;
+    }
+    const size_t cut = k.find_last_of(".[");
+    if (cut == std::string::npos || cut == 0) break;
+    k = k.substr(0, cut);
+  }
+  std::string out = file;
+  if (line > 0) out += ":" + std::to_string(line);
+  if (!key.empty()) out += ": " + key;
+  return out;
+}
+
+const std::vector<std::string>& noiseChannels() {
+  static const std::vector<std::string> channels{
+      "encoder_resolution", "encoder_noise",    "velocity_noise",  "torque_noise",
+      "torque_bias",        "ft_force_noise",   "ft_torque_noise", "gyro_noise",
+      "accel_noise",        "orientation_noise"};
+  return channels;
+}
+
+Scenario parseScenarioString(const std::string& yaml, const std::string& file,
+                             const std::string& base_dir) {
+  Scenario sc;
+  sc.file = file;
+  YAML::Node root;
+  try {
+    root = YAML::Load(yaml);
+  } catch (const YAML::ParserException& e) {
+    throw ScenarioError(file + ":" + std::to_string(e.mark.line + 1) +
+                        ": malformed YAML: " + e.msg);
+  }
+  Parser parser(&sc, base_dir);
+  parser.parse(root);
+  return sc;
+}
+
+Scenario parseScenarioFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw ScenarioError(path + ": cannot read the scenario file");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  const fs::path dir = fs::absolute(fs::path(path)).parent_path();
+  return parseScenarioString(ss.str(), path, dir.string());
+}
+
+std::vector<ScenarioForceSensor> defaultForceSensors(const RobotModel& robot) {
+  std::vector<ScenarioForceSensor> sensors;
+  for (const char* name : {"r_foot_ft_sensor", "l_foot_ft_sensor"})
+    if (robot.hasFrame(name)) sensors.push_back({name, name});
+  if (sensors.size() != 2) sensors.clear();
+  return sensors;
+}
+
+void validateScenario(Scenario* scenario, const RobotModel& robot) {
+  Scenario& sc = *scenario;
+  const std::vector<std::string> links = frameNames(robot);
+  const std::vector<std::string> joints = jointNames(robot);
+  const std::string who = "robot '" + robot.name + "'";
+  auto fail = [&](const std::string& key, const std::string& msg) {
+    throw ScenarioError(sc.where(key) + ": " + msg);
+  };
+  auto checkLink = [&](const std::string& key, const std::string& link) {
+    if (!robot.hasFrame(link))
+      fail(key, who + " has no link '" + link + "' (hint: " + hint(link, links, "its links") + ")");
+  };
+  auto checkJoint = [&](const std::string& key, const std::string& name) -> const Joint& {
+    for (const auto& j : robot.joints) {
+      if (j.name != name) continue;
+      if (j.isMimic())
+        fail(key, "joint '" + name + "' of " + who + " is a mimic of '" +
+                      robot.joints[j.mimic.master].name + "' (hint: set its master instead)");
+      return j;
+    }
+    for (const auto& f : robot.fixed_joints)
+      if (f.name == name)
+        fail(key, "joint '" + name + "' of " + who +
+                      " is fixed (hint: " + hint(name, joints, "its moving joints") + ")");
+    throw ScenarioError(sc.where(key) + ": " + who + " has no joint '" + name +
+                        "' (hint: " + hint(name, joints, "its joints") + ")");
+  };
+  for (const auto& [name, q] : sc.robot.posture) {
+    const std::string key = "robot.posture." + name;
+    const Joint& j = checkJoint(key, name);
+    if (q < j.lower - 1e-12 || q > j.upper + 1e-12)
+      fail(key, num(q) + " rad is outside the limits of joint '" + name + "' [" + num(j.lower) +
+                    ", " + num(j.upper) + "]");
+  }
+  for (const auto& entry : sc.simulation.joint_friction)
+    if (entry.first != "*") checkJoint("simulation.joint_friction." + entry.first, entry.first);
+  for (size_t v = 0; v < sc.variants.size(); ++v) {
+    const ScenarioObserver& o = sc.variants[v].observer;
+    // A variant's maps come from the variant when it sets them, else from `observer:`.
+    const std::string base = sc.variants[v].name.empty()
+                                 ? std::string("observer")
+                                 : "observer_variants[" + std::to_string(v) + "]";
+    for (const auto* m : {&o.joint_thresholds, &o.joint_friction}) {
+      if (!*m) continue;
+      const std::string key = m == &o.joint_thresholds ? "joint_thresholds" : "joint_friction";
+      const std::string prefix =
+          sc.lines.count(base + "." + key) ? base + "." + key : "observer." + key;
+      for (const auto& entry : **m) checkJoint(prefix + "." + entry.first, entry.first);
+    }
+  }
+  for (size_t i = 0; i < sc.contacts.size(); ++i)
+    checkLink("contacts[" + std::to_string(i) + "].link", sc.contacts[i].link);
+  if (sc.robot.force_sensors.empty()) {
+    sc.robot.force_sensors = defaultForceSensors(robot);
+    if (sc.robot.force_sensors.empty())
+      fail("robot", "no robot.force_sensors given and " + who +
+                        " has no r_foot_ft_sensor/l_foot_ft_sensor frames (hint: list the foot "
+                        "sensors as force_sensors: [{name: ..., link: ...}])");
+  } else {
+    for (size_t i = 0; i < sc.robot.force_sensors.size(); ++i)
+      checkLink("robot.force_sensors[" + std::to_string(i) + "].link",
+                sc.robot.force_sensors[i].link);
+  }
+  if (sc.robot.imu_link.empty()) {
+    sc.robot.imu_link = robot.hasFrame("imu_link") ? "imu_link" : robot.bodies.front().name;
+  } else {
+    checkLink("robot.imu_link", sc.robot.imu_link);
+  }
+}
+
+PlantConfig toPlantConfig(const Scenario& sc, const RobotModel& robot) {
+  PlantConfig config;
+  config.rate = sc.simulation.rate;
+  config.seed = sc.simulation.seed;
+  config.feet = sc.simulation.feet == ScenarioSimulation::Feet::kWelded
+                    ? PlantConfig::Feet::kWelded
+                    : PlantConfig::Feet::kCompliant;
+  config.posture = sc.robot.posture;
+  config.joint_friction = sc.simulation.joint_friction;
+  config.joint_friction.erase("*");
+  if (auto all = sc.simulation.joint_friction.find("*"); all != sc.simulation.joint_friction.end())
+    for (const auto& j : robot.joints)
+      if (!j.isMimic() && !config.joint_friction.count(j.name))
+        config.joint_friction[j.name] = all->second;
+  for (const auto& c : sc.contacts) {
+    ExternalForce f;
+    f.link = c.link;
+    f.p_L = c.p_L;
+    f.f = c.f;
+    f.in_link_frame = c.in_link_frame;
+    f.start = c.start;
+    f.end = c.end;
+    f.ramp = c.ramp;
+    f.turns = c.turn_to.has_value();
+    if (c.turn_to) f.turn_to = *c.turn_to;
+    config.contacts.push_back(f);
+  }
+  config.noise.preset = sc.sensors.noise == ScenarioSensors::Noise::kRealistic
+                            ? NoiseConfig::Preset::kRealistic
+                            : NoiseConfig::Preset::kNone;
+  const std::map<std::string, std::optional<double>*> channels{
+      {"encoder_resolution", &config.noise.encoder_resolution},
+      {"encoder_noise", &config.noise.encoder_noise},
+      {"velocity_noise", &config.noise.velocity_noise},
+      {"torque_noise", &config.noise.torque_noise},
+      {"torque_bias", &config.noise.torque_bias},
+      {"ft_force_noise", &config.noise.ft_force_noise},
+      {"ft_torque_noise", &config.noise.ft_torque_noise},
+      {"gyro_noise", &config.noise.gyro_noise},
+      {"accel_noise", &config.noise.accel_noise},
+      {"orientation_noise", &config.noise.orientation_noise}};
+  for (const auto& [name, value] : sc.sensors.noise_overrides) *channels.at(name) = value;
+  for (const auto& s : sc.robot.force_sensors) config.force_sensors.push_back({s.name, s.link});
+  config.imu_frame = sc.robot.imu_link;
+  return config;
+}
+
+ObserverConfig toObserverConfig(const ScenarioObserver& o, double rate) {
+  ObserverConfig c;
+  c.rate = rate;
+  if (o.threshold_abs) c.threshold_abs = *o.threshold_abs;
+  if (o.threshold_ratio) c.threshold_ratio = *o.threshold_ratio;
+  if (o.residual)
+    c.residual = *o.residual == "momentum" ? ObserverConfig::Residual::kMomentum
+                                           : ObserverConfig::Residual::kAcceleration;
+  if (o.isolation)
+    c.isolation = *o.isolation == "robust" ? ObserverConfig::Isolation::kRobust
+                                           : ObserverConfig::Isolation::kPaper;
+  if (o.rows) c.rows = *o.rows == "all" ? ObserverConfig::Rows::kAll : ObserverConfig::Rows::kChain;
+  if (o.surface)
+    c.surface = *o.surface == "hull"      ? ObserverConfig::Surface::kHull
+                : *o.surface == "subtree" ? ObserverConfig::Surface::kSubtree
+                                          : ObserverConfig::Surface::kMesh;
+  if (o.selection)
+    c.selection = *o.selection == "push"      ? ObserverConfig::Selection::kPush
+                  : *o.selection == "nearest" ? ObserverConfig::Selection::kNearest
+                                              : ObserverConfig::Selection::kPull;
+  if (o.release_ratio) c.release_ratio = *o.release_ratio;
+  if (o.debounce) c.debounce = *o.debounce;
+  if (o.filter_cutoff) c.filter_cutoff = *o.filter_cutoff;
+  if (o.filter_damping) c.filter_damping = *o.filter_damping;
+  if (o.delay_matching) c.delay_matching = *o.delay_matching;
+  if (o.momentum_gain) c.momentum_gain = *o.momentum_gain;
+  if (o.joint_threshold) c.joint_threshold = *o.joint_threshold;
+  if (o.joint_thresholds) c.joint_thresholds = *o.joint_thresholds;
+  if (o.joint_friction) c.joint_friction = *o.joint_friction;
+  if (o.friction_margin) c.friction_margin = *o.friction_margin;
+  return c;
+}
+
+}  // namespace proprio

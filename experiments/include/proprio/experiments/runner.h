@@ -1,0 +1,78 @@
+#pragma once
+/// @file
+/// `proprio run` and `proprio replay`: simulate a scenario (or read a recorded sensor log), run the
+/// observer variants on the sensor stream and write the outputs of docs/scenario.md into a folder:
+/// estimates.csv (and estimates_<variant>.csv), truth.csv, sensors.csv, metrics.json, force.svg
+/// and robot.svg (and per-variant figures).
+
+#include <iosfwd>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "proprio/core/observer.h"
+#include "proprio/core/scenario.h"
+#include "proprio/experiments/metrics.h"
+
+namespace proprio {
+
+/// What a run writes and prints besides its files.
+struct RunOptions {
+  std::string out_dir;                     ///< created when missing
+  bool progress = true;                    ///< a progress line on stderr, rewritten in place
+  bool summary = true;                     ///< the summary table on `summary_stream` at the end
+  bool plots = true;                       ///< force*.svg and robot*.svg
+  std::ostream* summary_stream = nullptr;  ///< nullptr: std::cout
+};
+
+/// One observer variant's outcome.
+struct VariantResult {
+  std::string name;            ///< "" without observer_variants
+  std::string estimates_file;  ///< file name in the output folder
+  ObserverConfig config;
+  double threshold = 0.0;  ///< N
+  Metrics metrics;
+};
+
+/// The outcome of a run or replay.
+struct RunResult {
+  std::string out_dir;
+  std::string source;  ///< scenario file or log file
+  int samples = 0;
+  double rate = 0.0;  ///< Hz
+  std::vector<std::string> contact_names;
+  std::vector<VariantResult> variants;
+};
+
+/// Parses and validates the scenario file, loads its robot, then simulates and estimates. Nothing
+/// is written before the scenario, the robot, the plant and every observer are set up.
+/// @throws ScenarioError, LoadError or std::invalid_argument (bad input, naming it), or
+///   std::runtime_error when an output cannot be written.
+RunResult runScenarioFile(const std::string& scenario_path, const RunOptions& options);
+
+/// As runScenarioFile(), for a parsed scenario (validated here against its robot).
+RunResult runScenario(Scenario scenario, const RunOptions& options);
+
+/// What `proprio replay` needs.
+struct ReplayOptions {
+  std::string log;                              ///< sensor log (docs/sensor_log.md)
+  std::string urdf;                             ///< the robot
+  std::map<std::string, std::string> packages;  ///< package name -> folder
+  /// Optional scenario file whose `observer` and `observer_variants` sections configure the
+  /// observer (its other sections are checked but not used); empty: the observer's defaults.
+  std::string scenario;
+  /// Sample rate, Hz; 0: from the log's median time step (rounded to a whole Hz when within 1e-6).
+  double rate = 0.0;
+};
+
+/// Reads the log, loads the robot, runs the observer variants. Writes estimates*.csv,
+/// metrics.json (without truth metrics) and the figures; no truth.csv or sensors.csv.
+/// @throws SensorLogError, LoadError, ScenarioError or std::invalid_argument on bad input.
+RunResult replayLog(const ReplayOptions& replay, const RunOptions& options);
+
+/// The short table printed at the end of a run: one row per variant (detection delay, false alarm
+/// and missed rates, isolation accuracy, force and point errors, found rate, update time), then
+/// per contact the true link and the link each variant found most often.
+std::string summaryTable(const RunResult& result);
+
+}  // namespace proprio

@@ -1,0 +1,259 @@
+// The simulation plant: standing, pushed, welded, reproducible, any robot the loader accepts.
+#include <gtest/gtest.h>
+
+#include <sstream>
+
+#include "proprio/core/multibody.h"
+#include "proprio/core/plant.h"
+#include "proprio/core/sensor_log.h"
+#include "proprio/core/urdf_loader.h"
+#include "support/test_support.h"
+
+namespace proprio {
+namespace {
+
+const RobotModel& ownModel() {
+  static const RobotModel model = loadUrdf(test::ownModelUrdf());
+  return model;
+}
+
+const RobotModel& jvrc() {
+  static const RobotModel model = [] {
+    LoadOptions o;
+    o.packages["jvrc_description"] = test::jvrcPackageDir();
+    return loadUrdf(test::jvrcUrdf(), o);
+  }();
+  return model;
+}
+
+// Sum of the foot force/torque sensors' forces, in W, using the true state for the sensor frames.
+struct FootSum {
+  const Plant& plant;
+  Multibody mb{plant.robot()};
+  MultibodyWorkspace ws{mb};
+
+  Eigen::Vector3d operator()(const SensorFrame& s) {
+    setState(mb, ws, plant.trueState());
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    for (size_t k = 0; k < s.wrenches.size(); ++k) {
+      const Frame& f = plant.robot().frame(plant.layout().force_sensors[k].frame);
+      const Eigen::Matrix3d R_WS = (calcBodyPose(mb, ws, f.body) * f.X_BF).linear();
+      sum += R_WS * s.wrenches[k].f_S;
+    }
+    return sum;
+  }
+};
+
+double weight(const RobotModel& r) { return r.totalMass() * 9.81; }
+
+std::string sci(double v) {
+  std::ostringstream out;
+  out << std::scientific << v;
+  return out.str();
+}
+
+TEST(Plant, LayoutOfTheOwnModel) {
+  Plant plant(ownModel(), PlantConfig{});
+  ASSERT_EQ(plant.layout().joints.size(), 37u);
+  ASSERT_EQ(plant.layout().force_sensors.size(), 2u);
+  EXPECT_EQ(plant.layout().force_sensors[0].name, "r_foot_ft_sensor");
+  EXPECT_EQ(plant.layout().force_sensors[1].name, "l_foot_ft_sensor");
+  EXPECT_EQ(plant.layout().imu_frame, "imu_link");
+  EXPECT_EQ(plant.robot().bodies[plant.footBodies()[0]].name, "r_foot_link");
+  EXPECT_DOUBLE_EQ(plant.time(), 0.0);
+}
+
+TEST(Plant, StandsTenSecondsWithoutDriftAndCarriesItsWeight) {
+  Plant plant(ownModel(), PlantConfig{});
+  FootSum sum{plant};
+  const Eigen::Vector3d p0 = plant.trueState().X_WB.translation();
+  EXPECT_NEAR(p0.z(), 0.0, 2.0);  // placed, not flung
+  const double W = weight(ownModel());
+  SensorFrame s;
+  double max_drift = 0, max_force_error = 0;
+  while (plant.time() < 10.0) {
+    plant.step(&s, nullptr);
+    max_drift = std::max(max_drift, (plant.trueState().X_WB.translation() - p0).norm());
+    if (std::lround(s.t * 200) % 20 == 0)
+      max_force_error = std::max(max_force_error, std::abs(sum(s).z() - W) / W);
+  }
+  RecordProperty("max_drift_m", sci(max_drift));
+  RecordProperty("max_force_error", sci(max_force_error));
+  EXPECT_LT(max_drift, 1e-3);
+  EXPECT_LT(max_force_error, 5e-3);
+  // The IMU reads gravity as specific force, upward, at rest.
+  EXPECT_NEAR(s.imu.a_I.norm(), 9.81, 0.01);
+}
+
+ExternalForce pushOnHand() {
+  ExternalForce e;
+  e.link = "r_hand_link";
+  e.p_L = Eigen::Vector3d(0.0, 0.0, -0.03);
+  e.f = Eigen::Vector3d(12.0, -8.0, -20.0);
+  e.start = 0.5;
+  e.ramp = 0.5;
+  return e;
+}
+
+TEST(Plant, ExternalForceShowsInTheFeet) {
+  PlantConfig config;
+  config.contacts = {pushOnHand()};
+  Plant plant(ownModel(), config);
+  FootSum sum{plant};
+  SensorFrame s;
+  TruthFrame truth;
+  plant.step(&s, &truth);
+  EXPECT_TRUE(truth.contacts.empty());
+  const Eigen::Vector3d before = sum(s);
+  while (plant.time() < 4.0) plant.step(&s, &truth);
+  ASSERT_EQ(truth.contacts.size(), 1u);
+  const Eigen::Vector3d f = pushOnHand().f;
+  EXPECT_TRUE(truth.contacts[0].f_W.isApprox(f, 1e-12));
+  EXPECT_EQ(plant.robot().bodies[truth.contacts[0].body].name, "r_hand_link");
+  const Eigen::Vector3d change = sum(s) - before;
+  RecordProperty("relative_error", sci((change + f).norm() / f.norm()));
+  EXPECT_LT((change + f).norm(), 0.01 * f.norm()) << "change " << change.transpose();
+}
+
+TEST(Plant, WeldedFeetBalanceGravityAndTheForce) {
+  PlantConfig config;
+  config.feet = PlantConfig::Feet::kWelded;
+  config.contacts = {pushOnHand()};
+  Plant plant(ownModel(), config);
+  FootSum sum{plant};
+  SensorFrame s;
+  while (plant.time() < 4.0) plant.step(&s, nullptr);
+  const Eigen::Vector3d residual =
+      sum(s) + pushOnHand().f + Eigen::Vector3d(0, 0, -weight(ownModel()));
+  RecordProperty("relative_error", sci(residual.norm() / weight(ownModel())));
+  EXPECT_LT(residual.norm(), 1e-6 * weight(ownModel())) << residual.transpose();
+}
+
+TEST(Plant, SameSeedGivesTheSameLogByteForByte) {
+  PlantConfig config;
+  config.noise = NoiseConfig::realistic();
+  config.contacts = {pushOnHand()};
+  config.settle_time = 0.5;
+  const auto record = [&](std::uint64_t seed) {
+    config.seed = seed;
+    Plant plant(ownModel(), config);
+    std::vector<SensorFrame> frames;
+    plant.run(1.0, &frames, nullptr);
+    std::ostringstream out;
+    writeSensorLog(out, plant.layout(), frames);
+    return out.str();
+  };
+  const std::string a = record(7), b = record(7), c = record(8);
+  EXPECT_EQ(a, b);
+  EXPECT_NE(a, c);
+}
+
+TEST(Plant, LogWrittenAndReadBackGivesTheSameSamples) {
+  PlantConfig config;
+  config.noise = NoiseConfig::realistic();
+  config.settle_time = 0.2;
+  Plant plant(ownModel(), config);
+  std::vector<SensorFrame> frames;
+  plant.run(0.25, &frames, nullptr);
+  const std::string path = test::makeTempDir("plant_log") + "/log.csv";
+  writeSensorLog(path, plant.layout(), frames);
+  const SensorLog log = readSensorLog(path);
+  EXPECT_EQ(log.layout.joints, plant.layout().joints);
+  ASSERT_EQ(log.frames.size(), frames.size());
+  for (size_t i = 0; i < frames.size(); ++i) {
+    EXPECT_EQ(log.frames[i].t, frames[i].t);
+    EXPECT_EQ(log.frames[i].q, frames[i].q);
+    EXPECT_EQ(log.frames[i].tau, frames[i].tau);
+    EXPECT_EQ(log.frames[i].wrenches[1].tau_S, frames[i].wrenches[1].tau_S);
+    EXPECT_EQ(log.frames[i].imu.a_I, frames[i].imu.a_I);
+  }
+}
+
+TEST(Plant, RealisticNoiseIsSmallAndSeeded) {
+  PlantConfig config;
+  config.noise = NoiseConfig::realistic();
+  config.settle_time = 0.5;
+  Plant plant(ownModel(), config);
+  SensorFrame s;
+  plant.step(&s, nullptr);
+  const RobotState x = plant.trueState();
+  EXPECT_LT((s.q - x.q).cwiseAbs().maxCoeff(), 1e-4);
+  EXPECT_NE(s.q, x.q);
+}
+
+TEST(Plant, StictionHidesATorqueFromTheMotor) {
+  // A static push on the forearm below the elbow's static friction: the elbow holds it by
+  // friction, so the elbow's motor torque barely changes.
+  const auto elbowTorqueChange = [](bool friction) {
+    PlantConfig config;
+    config.settle_time = 1.0;
+    if (friction) config.joint_friction["r_elbow"] = JointFriction{1.0, 0.1, 3.0};
+    ExternalForce e;
+    e.link = "r_hand_link";
+    e.f = Eigen::Vector3d(5.0, 0, 0);
+    e.start = 0.2;
+    e.ramp = 0.2;
+    config.contacts = {e};
+    Plant plant(ownModel(), config);
+    const int i = plant.robot().joints[plant.robot().jointIndex("r_elbow")].coordinate;
+    SensorFrame s;
+    plant.step(&s, nullptr);
+    const double before = s.tau[i];
+    while (plant.time() < 1.5) plant.step(&s, nullptr);
+    return std::abs(s.tau[i] - before);
+  };
+  const double free = elbowTorqueChange(false), stuck = elbowTorqueChange(true);
+  RecordProperty("free", sci(free));
+  RecordProperty("stuck", sci(stuck));
+  EXPECT_GT(free, 0.3);
+  EXPECT_LT(stuck, 0.1 * free);
+}
+
+TEST(Plant, Jvrc1StandsThreeSeconds) {
+  Plant plant(jvrc(), PlantConfig{});
+  FootSum sum{plant};
+  const Eigen::Vector3d p0 = plant.trueState().X_WB.translation();
+  SensorFrame s;
+  while (plant.time() < 3.0) plant.step(&s, nullptr);
+  const double drift = (plant.trueState().X_WB.translation() - p0).norm();
+  RecordProperty("drift_m", sci(drift));
+  RecordProperty("force_error", sci(std::abs(sum(s).z() / weight(jvrc()) - 1.0)));
+  EXPECT_LT(drift, 1e-3);
+  EXPECT_NEAR(sum(s).z(), weight(jvrc()), 5e-3 * weight(jvrc()));
+}
+
+TEST(Plant, BadConfigurationsAreRejectedByName) {
+  PlantConfig config;
+  config.joint_friction["no_such_joint"] = JointFriction{};
+  EXPECT_THROW(Plant(ownModel(), config), std::invalid_argument);
+  config = PlantConfig{};
+  config.joint_friction["r_elbow"] = JointFriction{2.0, 0.0, 1.0};
+  try {
+    Plant plant(ownModel(), config);
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("r_elbow"), std::string::npos) << e.what();
+  }
+  config = PlantConfig{};
+  ExternalForce e = pushOnHand();
+  e.end = 0.2;
+  config.contacts = {e};
+  EXPECT_THROW(Plant(ownModel(), config), std::invalid_argument);
+}
+
+TEST(ExternalForce, ProfileRampsAndTurns) {
+  ExternalForce e;
+  e.f = Eigen::Vector3d(10, 0, 0);
+  e.turns = true;
+  e.turn_to = Eigen::Vector3d(0, 0, -10);
+  e.start = 1.0;
+  e.end = 3.0;
+  e.ramp = 0.5;
+  EXPECT_EQ(e.at(0.9), Eigen::Vector3d::Zero());
+  EXPECT_FALSE(e.active(3.1));
+  EXPECT_TRUE(e.at(1.25).isApprox(0.5 * (e.f + 0.125 * (e.turn_to - e.f))));
+  EXPECT_TRUE(e.at(2.0).isApprox(Eigen::Vector3d(5, 0, -5)));
+}
+
+}  // namespace
+}  // namespace proprio

@@ -1,0 +1,294 @@
+// Scenario files: parsing, validation against the robot, and every refusal's message.
+
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "proprio/core/scenario.h"
+#include "proprio/core/urdf_loader.h"
+#include "support/test_support.h"
+
+namespace proprio {
+namespace {
+
+const RobotModel& robot() {
+  static const RobotModel model = [] {
+    LoadOptions o;
+    o.load_meshes = false;
+    return loadUrdf(test::ownModelUrdf(), o);
+  }();
+  return model;
+}
+
+const char* kGood = R"(robot:
+  urdf: robot.urdf
+  packages: {meshes: ../meshes}
+  posture: {r_elbow: -0.5, l_knee: 0.6}
+simulation:
+  duration: 4.0
+  rate: 200
+  seed: 7
+  feet: welded
+  joint_friction:
+    "*": {coulomb: 0.1, static: 0.2}
+    r_elbow: {coulomb: 1.0, viscous: 0.2, static: 2.0}
+  model_error: 5
+sensors:
+  noise: {preset: realistic, torque_noise: 0.05}
+contacts:
+  - link: r_elbow_link
+    point: [0, -0.03, -0.08]
+    force: [0, -20, 0]
+    start: 1.0
+    end: 3.0
+    ramp: 0.5
+    turn_to: [0, -10, -15]
+  - name: push
+    link: l_elbow_link
+    point: [0.03, 0, -0.08]
+    force: [-30, 0, 0]
+    frame: link
+    start: 1.5
+    end: 2.5
+observer:
+  threshold: 1.5%
+  isolation: paper
+  filter_cutoff: 30
+  joint_thresholds: {r_elbow: 0.3}
+observer_variants:
+  - {name: paper}
+  - {name: robust, isolation: robust, threshold: 8}
+)";
+
+Scenario parse(const std::string& yaml) { return parseScenarioString(yaml, "s.yaml", "/base"); }
+
+/// The message of the ScenarioError that parsing (and validating) `yaml` throws.
+std::string refusal(const std::string& yaml) {
+  try {
+    Scenario sc = parse(yaml);
+    validateScenario(&sc, robot());
+  } catch (const ScenarioError& e) {
+    return e.what();
+  }
+  ADD_FAILURE() << "accepted:\n" << yaml;
+  return "";
+}
+
+/// kGood with the first occurrence of `from` replaced by `to`.
+std::string edit(const std::string& from, const std::string& to) {
+  std::string s = kGood;
+  const size_t at = s.find(from);
+  EXPECT_NE(at, std::string::npos) << from;
+  return s.replace(at, from.size(), to);
+}
+
+TEST(Scenario, ParsesEveryKey) {
+  Scenario sc = parse(kGood);
+  validateScenario(&sc, robot());
+  EXPECT_EQ(sc.robot.urdf, "/base/robot.urdf");
+  EXPECT_EQ(sc.robot.packages.at("meshes"), "/meshes");
+  EXPECT_DOUBLE_EQ(sc.robot.posture.at("r_elbow"), -0.5);
+  ASSERT_EQ(sc.robot.force_sensors.size(), 2u);  // the project model's defaults
+  EXPECT_EQ(sc.robot.force_sensors[0].link, "r_foot_ft_sensor");
+  EXPECT_EQ(sc.robot.imu_link, "imu_link");
+  EXPECT_DOUBLE_EQ(sc.simulation.duration, 4.0);
+  EXPECT_EQ(sc.simulation.seed, 7u);
+  EXPECT_EQ(sc.simulation.feet, ScenarioSimulation::Feet::kWelded);
+  EXPECT_DOUBLE_EQ(sc.simulation.joint_friction.at("r_elbow").static_friction, 2.0);
+  EXPECT_DOUBLE_EQ(sc.simulation.model_error, 5.0);
+  EXPECT_EQ(sc.sensors.noise, ScenarioSensors::Noise::kRealistic);
+  EXPECT_DOUBLE_EQ(sc.sensors.noise_overrides.at("torque_noise"), 0.05);
+  ASSERT_EQ(sc.contacts.size(), 2u);
+  EXPECT_EQ(sc.contacts[0].name, "r_elbow_link");
+  EXPECT_TRUE(sc.contacts[0].turn_to.has_value());
+  EXPECT_FALSE(sc.contacts[0].in_link_frame);
+  EXPECT_TRUE(sc.contacts[1].in_link_frame);
+  EXPECT_EQ(sc.contacts[1].name, "push");
+  ASSERT_EQ(sc.variants.size(), 2u);
+  EXPECT_EQ(sc.variants[1].name, "robust");
+  EXPECT_EQ(*sc.variants[1].observer.isolation, "robust");
+  EXPECT_DOUBLE_EQ(*sc.variants[1].observer.threshold_abs, 8.0);
+  EXPECT_FALSE(sc.variants[1].observer.threshold_ratio.has_value());
+  EXPECT_DOUBLE_EQ(*sc.variants[0].observer.threshold_ratio, 0.015);
+  EXPECT_DOUBLE_EQ(*sc.variants[1].observer.filter_cutoff, 30.0);  // inherited
+  EXPECT_EQ(sc.lines.at("contacts[1].link"), 25);
+
+  const PlantConfig pc = toPlantConfig(sc, robot());
+  EXPECT_EQ(pc.contacts.size(), 2u);
+  EXPECT_TRUE(pc.contacts[0].turns);
+  EXPECT_EQ(pc.noise.preset, NoiseConfig::Preset::kRealistic);
+  EXPECT_DOUBLE_EQ(*pc.noise.torque_noise, 0.05);
+  EXPECT_DOUBLE_EQ(pc.joint_friction.at("r_elbow").coulomb, 1.0);
+  EXPECT_DOUBLE_EQ(pc.joint_friction.at("l_knee").coulomb, 0.1);  // from "*"
+  EXPECT_EQ(pc.feet, PlantConfig::Feet::kWelded);
+  const ObserverConfig oc = toObserverConfig(sc.variants[1].observer, 200.0);
+  EXPECT_EQ(oc.isolation, ObserverConfig::Isolation::kRobust);
+  EXPECT_DOUBLE_EQ(oc.threshold_abs, 8.0);
+  EXPECT_DOUBLE_EQ(oc.joint_thresholds.at("r_elbow"), 0.3);
+  EXPECT_DOUBLE_EQ(oc.rate, 200.0);
+}
+
+TEST(Scenario, PaperScenariosAreValid) {
+  for (const char* name : {"paper_sim_elbows.yaml", "paper_hrp4_arms.yaml"}) {
+    Scenario sc = parseScenarioFile(std::string(PROPRIO_SOURCE_DIR) + "/experiments/" + name);
+    EXPECT_NO_THROW(validateScenario(&sc, robot())) << name;
+  }
+}
+
+TEST(Scenario, RefusesUnknownKeyWithLineAndHint) {
+  const std::string msg = refusal(edit("  duration: 4.0", "  durration: 4.0"));
+  EXPECT_NE(msg.find("s.yaml:6: simulation.durration: unknown key"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("did you mean 'duration'?"), std::string::npos) << msg;
+  const std::string top = refusal(std::string(kGood) + "plots: yes\n");
+  EXPECT_NE(top.find("s.yaml:39: plots: unknown key"), std::string::npos) << top;
+  const std::string contact = refusal(edit("    ramp: 0.5", "    rampe: 0.5"));
+  EXPECT_NE(contact.find("s.yaml:22: contacts[0].rampe: unknown key"), std::string::npos)
+      << contact;
+  const std::string noise = refusal(edit("torque_noise: 0.05", "torque_nois: 0.05"));
+  EXPECT_NE(noise.find("sensors.noise.torque_nois: unknown key"), std::string::npos) << noise;
+  EXPECT_NE(noise.find("did you mean 'torque_noise'?"), std::string::npos) << noise;
+}
+
+TEST(Scenario, RefusesUnknownLink) {
+  const std::string msg = refusal(edit("link: r_elbow_link", "link: r_elbo_link"));
+  EXPECT_NE(msg.find("s.yaml:17: contacts[0].link: robot 'proprio_humanoid' has no link "
+                     "'r_elbo_link' (hint: did you mean 'r_elbow_link'?)"),
+            std::string::npos)
+      << msg;
+}
+
+TEST(Scenario, RefusesUnknownJoint) {
+  const std::string posture = refusal(edit("r_elbow: -0.5", "r_elbw: -0.5"));
+  EXPECT_NE(posture.find("s.yaml:4: robot.posture.r_elbw: robot 'proprio_humanoid' has no joint "
+                         "'r_elbw' (hint: did you mean 'r_elbow'?)"),
+            std::string::npos)
+      << posture;
+  const std::string friction = refusal(edit("    r_elbow: {coulomb", "    r_elbo: {coulomb"));
+  EXPECT_NE(friction.find("s.yaml:12: simulation.joint_friction.r_elbo: robot "
+                          "'proprio_humanoid' has no joint 'r_elbo'"),
+            std::string::npos)
+      << friction;
+  const std::string fixed = refusal(edit("r_elbow: -0.5", "r_sole_joint: 0.1"));
+  EXPECT_NE(fixed.find("robot.posture.r_sole_joint: joint 'r_sole_joint' of robot "
+                       "'proprio_humanoid' is fixed"),
+            std::string::npos)
+      << fixed;
+  const std::string observer =
+      refusal(edit("joint_thresholds: {r_elbow: 0.3}", "joint_thresholds: {relbow: 0.3}"));
+  EXPECT_NE(observer.find("s.yaml:35: observer.joint_thresholds.relbow: robot "
+                          "'proprio_humanoid' has no joint 'relbow'"),
+            std::string::npos)
+      << observer;
+}
+
+TEST(Scenario, RefusesPostureOutsideLimits) {
+  const std::string msg = refusal(edit("r_elbow: -0.5", "r_elbow: 0.5"));
+  EXPECT_NE(msg.find("s.yaml:4: robot.posture.r_elbow: 0.5 rad is outside the limits of joint "
+                     "'r_elbow' [-2.4, 0]"),
+            std::string::npos)
+      << msg;
+}
+
+TEST(Scenario, RefusesUnknownSensorAndImuLinks) {
+  const std::string sensors =
+      refusal(edit("  posture:",
+                   "  force_sensors: [{name: rf, link: r_foot_ft}, {name: lf, link: "
+                   "l_foot_ft_sensor}]\n  imu_link: imu_link\n  posture:"));
+  EXPECT_NE(sensors.find("s.yaml:4: robot.force_sensors[0].link: robot 'proprio_humanoid' has no "
+                         "link 'r_foot_ft' (hint: did you mean 'r_foot_ft_sensor'?)"),
+            std::string::npos)
+      << sensors;
+  const std::string imu = refusal(edit("  posture:", "  imu_link: imu\n  posture:"));
+  EXPECT_NE(imu.find("s.yaml:4: robot.imu_link: robot 'proprio_humanoid' has no link 'imu'"),
+            std::string::npos)
+      << imu;
+}
+
+TEST(Scenario, RefusesWrongTypes) {
+  const std::string rate = refusal(edit("rate: 200", "rate: fast"));
+  EXPECT_NE(rate.find("s.yaml:7: simulation.rate: expected a number (Hz), got 'fast'"),
+            std::string::npos)
+      << rate;
+  const std::string point = refusal(edit("point: [0, -0.03, -0.08]", "point: [0, -0.03]"));
+  EXPECT_NE(point.find("s.yaml:18: contacts[0].point: expected a list of 3 numbers [x, y, z] (m, "
+                       "in the link frame), got a list of 2 items"),
+            std::string::npos)
+      << point;
+  const std::string seed = refusal(edit("seed: 7", "seed: -3"));
+  EXPECT_NE(seed.find("s.yaml:8: simulation.seed: expected a non-negative integer, got '-3'"),
+            std::string::npos)
+      << seed;
+  const std::string feet = refusal(edit("feet: welded", "feet: glued"));
+  EXPECT_NE(feet.find("s.yaml:9: simulation.feet: expected one of compliant, welded, got 'glued'"),
+            std::string::npos)
+      << feet;
+  const std::string isolation = refusal(edit("isolation: paper", "isolation: [paper]"));
+  EXPECT_NE(isolation.find("s.yaml:33: observer.isolation: expected one of paper, robust, got a "
+                           "list of 1 items"),
+            std::string::npos)
+      << isolation;
+  const std::string threshold = refusal(edit("threshold: 1.5%", "threshold: lots%"));
+  EXPECT_NE(threshold.find("s.yaml:32: observer.threshold: expected a force (N) or a percentage"),
+            std::string::npos)
+      << threshold;
+  const std::string frame = refusal(edit("frame: link", "frame: body"));
+  EXPECT_NE(frame.find("contacts[1].frame: expected one of world, link, got 'body'"),
+            std::string::npos)
+      << frame;
+  const std::string section =
+      refusal(edit("sensors:\n  noise: {preset: realistic, torque_noise: "
+                   "0.05}",
+                   "sensors: realistic"));
+  EXPECT_NE(section.find("s.yaml:14: sensors: expected a mapping, got 'realistic'"),
+            std::string::npos)
+      << section;
+}
+
+TEST(Scenario, RefusesBadValuesAndMissingKeys) {
+  const std::string end = refusal(edit("    end: 3.0", "    end: 0.5"));
+  EXPECT_NE(end.find("s.yaml:21: contacts[0].end: expected an end after start (1 s), got '0.5'"),
+            std::string::npos)
+      << end;
+  const std::string late = refusal(edit("    end: 3.0", "    end: 9.0"));
+  EXPECT_NE(late.find("contacts[0].end: the contact ends at 9 s, after simulation.duration (4 s)"),
+            std::string::npos)
+      << late;
+  const std::string ramp = refusal(edit("ramp: 0.5", "ramp: 1.5"));
+  EXPECT_NE(ramp.find("contacts[0].ramp: a ramp of 1.5 s up and down does not fit in [1, 3] s"),
+            std::string::npos)
+      << ramp;
+  const std::string missing = refusal(edit("    force: [0, -20, 0]\n", ""));
+  EXPECT_NE(missing.find("s.yaml:17: contacts[0]: missing required key 'force'"), std::string::npos)
+      << missing;
+  const std::string twice = refusal(edit("  - {name: paper}", "  - {name: robust}"));
+  EXPECT_NE(twice.find("observer_variants[1].name: variant 'robust' given twice"),
+            std::string::npos)
+      << twice;
+  const std::string stiction =
+      refusal(edit("{coulomb: 1.0, viscous: 0.2, static: 2.0}", "{coulomb: 1.0, static: 0.5}"));
+  EXPECT_NE(stiction.find("simulation.joint_friction.r_elbow.static: static friction (0.5 N m) "
+                          "must be at least the coulomb friction (1 N m)"),
+            std::string::npos)
+      << stiction;
+  const std::string yaml = refusal(edit("  rate: 200", "  rate: [200"));
+  EXPECT_NE(yaml.find("s.yaml:"), std::string::npos) << yaml;
+  EXPECT_NE(yaml.find("malformed YAML"), std::string::npos) << yaml;
+}
+
+TEST(Scenario, RefusesBeforeAnythingRuns) {
+  // Nothing runs half-way: a bad scenario file is refused by parsing, before any output exists.
+  const std::string dir = test::makeTempDir("proprio-scenario");
+  test::writeFile(dir + "/bad.yaml", edit("link: r_elbow_link", "link: r_elbo_link"));
+  EXPECT_THROW(parseScenarioFile(dir + "/missing.yaml"), ScenarioError);
+  Scenario sc = parseScenarioFile(dir + "/bad.yaml");
+  try {
+    validateScenario(&sc, robot());
+    FAIL() << "accepted";
+  } catch (const ScenarioError& e) {
+    EXPECT_NE(std::string(e.what()).find(dir + "/bad.yaml:17: contacts[0].link"), std::string::npos)
+        << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace proprio
