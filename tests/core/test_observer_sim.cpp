@@ -140,13 +140,14 @@ struct SimCase {
   const char* link;
   Eigen::Vector3d dir_L, frac;
   bool push;
+  double side = 10.0;  // N, tangential (joint torque) part of the force
 };
 
 void expectStaticContact(const RobotModel& robot, const SimCase& c, const std::string& name) {
   PlantConfig pc;
   pc.noise = NoiseConfig::none();
   pc.feet = PlantConfig::Feet::kWelded;
-  pc.contacts = {contactOn(robot, c.link, c.dir_L, c.frac, c.push ? -25.0 : 25.0, 10.0)};
+  pc.contacts = {contactOn(robot, c.link, c.dir_L, c.frac, c.push ? -25.0 : 25.0, c.side)};
   ObserverConfig oc;
   oc.selection = c.push ? ObserverConfig::Selection::kPush : ObserverConfig::Selection::kPull;
   oc.isolation = ObserverConfig::Isolation::kRobust;
@@ -171,9 +172,9 @@ INSTANTIATE_TEST_SUITE_P(
                       SimCase{"r_elbow_link", {1, 0, 0}, {1, 0, -0.6}, false},
                       SimCase{"l_elbow_link", {-1, 0, 0}, {-1, 0, -0.6}, true},
                       SimCase{"l_elbow_link", {0, 1, 0}, {0, 1, -0.6}, false},
-                      SimCase{"r_shoulder_roll_link", {0, -1, 0}, {0, -1, 0.3}, true},
+                      SimCase{"r_shoulder_roll_link", {0, -1, 0}, {0, -1, 0.8}, true, 25.0},
                       SimCase{"r_shoulder_yaw_link", {1, 0, 0}, {1, 0, -0.6}, false},
-                      SimCase{"l_shoulder_roll_link", {0, 1, 0}, {0, 1, 0.3}, false},
+                      SimCase{"l_shoulder_roll_link", {0, 1, 0}, {0, 1, 0.8}, false, 25.0},
                       SimCase{"l_shoulder_yaw_link", {-1, 0, 0}, {-1, 0, -0.5}, true},
                       SimCase{"r_forearm_link", {1, 0, 0}, {1, 0, -0.5}, false},
                       SimCase{"r_forearm_link", {0, -1, 0}, {0, -1, -0.5}, true},

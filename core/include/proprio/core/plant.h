@@ -14,6 +14,9 @@
 /// external forces are defined on that clock.
 ///
 /// Foot bodies are the bodies that own the force/torque sensor frames. Only they touch the floor.
+/// External forces act from plant time 0 on (never during settling). A fixed-base robot (loaded
+/// with floating_base = false) has its root welded at the identity, is not placed, and has no
+/// force sensors unless PlantConfig::force_sensors names some.
 ///
 /// What the plant knows and the observer does not: joint friction, the floor model, and (when the
 /// observer gets perturbModel()'s model) the exact mass properties.
