@@ -58,9 +58,8 @@ DifferentiatorBank::DifferentiatorBank(int channels, double rate, double cutoff,
 
 void DifferentiatorBank::reset(const Eigen::Ref<const Eigen::VectorXd>& u0) {
   if (u0.size() != y_.size())
-    throw std::invalid_argument("DifferentiatorBank::reset: expected " +
-                                std::to_string(y_.size()) + " channels, got " +
-                                std::to_string(u0.size()));
+    throw std::invalid_argument("DifferentiatorBank::reset: expected " + std::to_string(y_.size()) +
+                                " channels, got " + std::to_string(u0.size()));
   y_ = u0;
   u_prev_ = u0;
   dy_.setZero();

@@ -1,9 +1,10 @@
 #include "proprio/core/mesh_query.h"
 
-#include <algorithm>
-#include <cmath>
 #include <fcl/geometry/bvh/BVH_model.h>
 #include <fcl/math/bv/OBBRSS.h>
+
+#include <algorithm>
+#include <cmath>
 #include <limits>
 #include <stdexcept>
 #include <string>
@@ -101,8 +102,8 @@ MeshQuery::MeshQuery(const TriangleMesh& mesh) : impl_(std::make_unique<Impl>())
     for (int k = 0; k < 3; ++k)
       if (t[k] < 0 || t[k] >= nv)
         throw std::invalid_argument("MeshQuery: triangle " + std::to_string(i) +
-                                    " refers to vertex " + std::to_string(t[k]) +
-                                    ", expected 0.." + std::to_string(nv - 1));
+                                    " refers to vertex " + std::to_string(t[k]) + ", expected 0.." +
+                                    std::to_string(nv - 1));
     tris.emplace_back(t[0], t[1], t[2]);
     const Eigen::Vector3d n =
         (m.vertices[t[1]] - m.vertices[t[0]]).cross(m.vertices[t[2]] - m.vertices[t[0]]);
@@ -169,10 +170,10 @@ int MeshQuery::crossLine(const Eigen::Vector3d& p, const Eigen::Vector3d& d,
   std::sort(begin, out->end(),
             [](const LineCrossing& a, const LineCrossing& b) { return a.t < b.t; });
   const double tol = 1e-9 * m.scale;
-  const auto last = std::unique(begin, out->end(), [tol](const LineCrossing& a,
-                                                         const LineCrossing& b) {
-    return a.entering == b.entering && std::abs(a.t - b.t) <= tol;
-  });
+  const auto last =
+      std::unique(begin, out->end(), [tol](const LineCrossing& a, const LineCrossing& b) {
+        return a.entering == b.entering && std::abs(a.t - b.t) <= tol;
+      });
   out->erase(last, out->end());
   return static_cast<int>(out->size() - first);
 }

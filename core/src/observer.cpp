@@ -8,9 +8,9 @@
 #include <stdexcept>
 #include <string>
 
+#include "observer_dynamics.h"
 #include "proprio/core/filters.h"
 #include "proprio/core/mesh_query.h"
-#include "observer_dynamics.h"
 
 namespace proprio {
 
@@ -52,7 +52,7 @@ struct Observer::Impl {
   std::vector<int> coordinate_of_layout;  // layout joint index -> independent coordinate
   std::vector<Sensor> sensors;
   Eigen::Isometry3d X_BI = Eigen::Isometry3d::Identity();  // IMU frame in the root body
-  Eigen::VectorXd joint_thresholds;                          // per coordinate
+  Eigen::VectorXd joint_thresholds;                        // per coordinate
 
   std::vector<MeshQuery> mesh, hull;
   std::vector<std::vector<int>> subtree;  // bodies below each body (itself first)
@@ -68,9 +68,9 @@ struct Observer::Impl {
   Eigen::Vector3d prev_omega = Eigen::Vector3d::Zero();
   std::vector<AppliedWrench> wrenches;
   Eigen::Matrix<double, 6, Eigen::Dynamic> J;
-  Eigen::VectorXd ratio;   // per joint: |tau_delta| / threshold (0 for mimic joints)
-  Eigen::VectorXd score;   // per body: largest ratio above 1 in its subtree (0 if none)
-  std::vector<int> rows;   // rows used for the line
+  Eigen::VectorXd ratio;  // per joint: |tau_delta| / threshold (0 for mimic joints)
+  Eigen::VectorXd score;  // per body: largest ratio above 1 in its subtree (0 if none)
+  std::vector<int> rows;  // rows used for the line
   std::vector<char> row_used;
   std::vector<LineCrossing> crossings;
   std::vector<Candidate> candidates;
@@ -189,8 +189,7 @@ Observer::Impl::Impl(const RobotModel& model, const SensorLayout& layout,
     sensors.push_back(sensor);
   }
   ns = static_cast<int>(sensors.size());
-  if (!robot.hasFrame(layout.imu_frame))
-    fail("unknown IMU frame '" + layout.imu_frame + "'");
+  if (!robot.hasFrame(layout.imu_frame)) fail("unknown IMU frame '" + layout.imu_frame + "'");
   const Frame& imu = robot.frame(layout.imu_frame);
   if (imu.body != 0)
     fail("IMU frame '" + layout.imu_frame + "' is on body '" + robot.bodies[imu.body].name +
@@ -202,8 +201,8 @@ Observer::Impl::Impl(const RobotModel& model, const SensorLayout& layout,
   for (const auto& [name, value] : cfg.joint_thresholds) {
     const Joint& j = robot.joints[jointByName(robot, name, "joint_thresholds")];
     if (j.isMimic()) fail("joint_thresholds: '" + name + "' is a mimic joint");
-    if (!(value >= 0.0)) fail("joint_thresholds: '" + name + "' expected >= 0, got " +
-                              std::to_string(value));
+    if (!(value >= 0.0))
+      fail("joint_thresholds: '" + name + "' expected >= 0, got " + std::to_string(value));
     joint_thresholds[j.coordinate] = value;
   }
   for (const auto& [name, value] : cfg.joint_friction) {
@@ -217,8 +216,8 @@ Observer::Impl::Impl(const RobotModel& model, const SensorLayout& layout,
       if (j.isMimic()) continue;
       const auto it = cfg.joint_friction.find(j.name);
       const double friction = it != cfg.joint_friction.end() ? it->second
-                              : cfg.use_model_friction  ? j.friction
-                                                        : 0.0;
+                              : cfg.use_model_friction       ? j.friction
+                                                             : 0.0;
       joint_thresholds[j.coordinate] =
           std::max(joint_thresholds[j.coordinate], cfg.friction_margin * friction);
     }
@@ -319,8 +318,7 @@ void Observer::Impl::computeResidual() {
   dyn.setState(X_W0B, omega, q, dq);
 
   for (int s = 0; s < ns; ++s) {
-    const Eigen::Matrix3d R_WS = dyn.pose(sensors[s].body).linear() *
-                                 sensors[s].X_BS.linear();
+    const Eigen::Matrix3d R_WS = dyn.pose(sensors[s].body).linear() * sensors[s].X_BS.linear();
     wrenches[s].f_W = R_WS * y.segment<3>(ch_w + 6 * s);
     wrenches[s].tau_W = R_WS * y.segment<3>(ch_w + 6 * s + 3);
   }
@@ -504,10 +502,10 @@ void Observer::Impl::lineOfAction() {
 }
 
 // Crossings of the line (point p_W0L on it in the base-at-origin frame, direction d_W) with the
-// surfaces of `body`, its subtree or its successors, appended to candidates. Returns the number appended.
+// surfaces of `body`, its subtree or its successors, appended to candidates. Returns the number
+// appended.
 int Observer::Impl::collect(const std::vector<MeshQuery>& surfaces, int body,
-                            const Eigen::Vector3d& p_W0L, const Eigen::Vector3d& d_W,
-                            Scope scope) {
+                            const Eigen::Vector3d& p_W0L, const Eigen::Vector3d& d_W, Scope scope) {
   const size_t first_candidate = candidates.size();
   for (int b : subtree[body]) {
     if (b == body ? scope == Scope::kSuccessors : scope == Scope::kSelf) continue;
@@ -573,8 +571,8 @@ void Observer::Impl::contactPoint() {
     method = PointMethod::kSubtree;
   } else {
     collect(surfaces, body, p_W0L, d_W, Scope::kSelf);
-    method = cfg.surface == ObserverConfig::Surface::kHull ? PointMethod::kHull
-                                                            : PointMethod::kMesh;
+    method =
+        cfg.surface == ObserverConfig::Surface::kHull ? PointMethod::kHull : PointMethod::kMesh;
     if (candidates.empty() && cfg.isolation == ObserverConfig::Isolation::kRobust) {
       collect(surfaces, body, p_W0L, d_W, Scope::kSuccessors);
       method = PointMethod::kSubtree;
@@ -702,9 +700,8 @@ double Observer::threshold() const { return impl_->threshold; }
 const Eigen::VectorXd& Observer::jointThresholds() const { return impl_->joint_thresholds; }
 
 double Observer::delay() const {
-  return impl_->cfg.residual == ObserverConfig::Residual::kMomentum
-             ? 1.0 / impl_->cfg.momentum_gain
-             : impl_->bank.delay();
+  return impl_->cfg.residual == ObserverConfig::Residual::kMomentum ? 1.0 / impl_->cfg.momentum_gain
+                                                                    : impl_->bank.delay();
 }
 
 Eigen::Isometry3d Observer::basePose() const {

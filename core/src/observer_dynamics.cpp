@@ -65,8 +65,8 @@ void TreeDynamics::residual(const Eigen::VectorXd& nu_dot, const Eigen::VectorXd
     const Eigen::Vector3d wxr = w_[p].cross(r);
     if (j.type == JointType::kPrismatic) {
       alpha_[c] = alpha_[p];
-      a_[c] = a_[p] + alpha_[p].cross(r) + w_[p].cross(wxr) + 2.0 * w_[p].cross(ax * qd_[k]) +
-              ax * qdd;
+      a_[c] =
+          a_[p] + alpha_[p].cross(r) + w_[p].cross(wxr) + 2.0 * w_[p].cross(ax * qd_[k]) + ax * qdd;
     } else {
       alpha_[c] = alpha_[p] + ax * qdd + w_[p].cross(ax * qd_[k]);
       a_[c] = a_[p] + alpha_[p].cross(r) + w_[p].cross(wxr);
@@ -92,8 +92,8 @@ void TreeDynamics::residual(const Eigen::VectorXd& nu_dot, const Eigen::VectorXd
     const int p = j.parent_body, c = j.child_body;
     const double s = j.isMimic() ? j.mimic.multiplier : 1.0;
     const int row = off_ + (j.isMimic() ? robot_.joints[j.mimic.master].coordinate : j.coordinate);
-    (*out)[row] += s * (j.type == JointType::kPrismatic ? axis_W_[k].dot(F_[c])
-                                                        : axis_W_[k].dot(N_[c]));
+    (*out)[row] +=
+        s * (j.type == JointType::kPrismatic ? axis_W_[k].dot(F_[c]) : axis_W_[k].dot(N_[c]));
     N_[p] += N_[c] + (X_[c].translation() - X_[p].translation()).cross(F_[c]);
     F_[p] += F_[c];
   }

@@ -37,11 +37,11 @@ class TreeDynamics {
   const RobotModel& robot_;
   Eigen::Vector3d g_;
   int off_ = 6;
-  std::vector<Eigen::Isometry3d> X_;  // body poses
-  std::vector<Eigen::Vector3d> w_, alpha_, a_, F_, N_;  // per body
+  std::vector<Eigen::Isometry3d> X_;                     // body poses
+  std::vector<Eigen::Vector3d> w_, alpha_, a_, F_, N_;   // per body
   std::vector<Eigen::Vector3d> axis_J_, axis_W_, p_WJ_;  // per joint
-  std::vector<double> qd_;                              // per joint rate (mimic expanded)
-  std::vector<Eigen::Matrix3d> I_Bcm_;                  // per body
+  std::vector<double> qd_;                               // per joint rate (mimic expanded)
+  std::vector<Eigen::Matrix3d> I_Bcm_;                   // per body
 };
 
 }  // namespace proprio::detail

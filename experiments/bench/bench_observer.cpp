@@ -1,7 +1,7 @@
 // One Observer::update on the project's 37-DoF humanoid (residual, detection, isolation, line of
 // action, mesh point) on a simulated sample with a contact: a 25 N pull on the right elbow link,
-// 200 Hz, realistic sensor noise. Counters report whether the sample was detected and the point
-// found, so the timing is of the full path.
+// 200 Hz, realistic sensor noise, welded feet. Counters report whether the sample was detected and
+// the point found, so the timing is of the full path.
 #include <benchmark/benchmark.h>
 
 #include <string>
@@ -27,10 +27,11 @@ const Setup& setup() {
     proprio::PlantConfig config;
     config.rate = 200.0;
     config.noise = proprio::NoiseConfig::realistic();
+    config.feet = proprio::PlantConfig::Feet::kWelded;
     proprio::ExternalForce pull;
     pull.link = "r_elbow_link";
-    pull.p_L = Eigen::Vector3d(0.036, 0.0, -0.08);
-    pull.f = Eigen::Vector3d(25.0, 0.0, 0.0);
+    pull.p_L = Eigen::Vector3d(0.036, 0.0, -0.08);  // on the front face of the link cover
+    pull.f = Eigen::Vector3d(25.0, 6.0, 8.0);
     pull.start = 0.1;
     pull.ramp = 0.2;
     config.contacts = {pull};
@@ -46,6 +47,7 @@ void BM_ObserverUpdate(benchmark::State& state) {
   const Setup& s = setup();
   proprio::ObserverConfig config;
   config.selection = proprio::ObserverConfig::Selection::kPull;
+  config.isolation = proprio::ObserverConfig::Isolation::kRobust;
   proprio::Observer observer(s.robot, s.layout, config);
   // Warm up on the stream; the benchmarked sample is the last one (contact on, steady).
   for (const auto& f : s.frames) observer.update(f);

@@ -35,8 +35,8 @@ TEST(DifferentiatorBank, SlowSineIsDelayed) {
     bank.update(u);
     if (k < 1000) continue;
     worst_y = std::max(worst_y, std::abs(bank.value()[0] - std::sin(w * (t - bank.delay()))));
-    worst_dy = std::max(worst_dy,
-                        std::abs(bank.derivative()[0] - w * std::cos(w * (t - bank.delay()))));
+    worst_dy =
+        std::max(worst_dy, std::abs(bank.derivative()[0] - w * std::cos(w * (t - bank.delay()))));
   }
   EXPECT_LT(worst_y, 2e-3);
   EXPECT_LT(worst_dy, 2e-3 * w);

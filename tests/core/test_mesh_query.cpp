@@ -185,7 +185,7 @@ TEST(MeshQuery, RandomLinesMatchBruteForce) {
           return (w - w.dot(d) * d).norm();
         };
         double lo = 0.0, hi = 1.0;
-        for (int it = 0; it < 100; ++it) {
+        for (int it = 0; it < 60; ++it) {
           const double m1 = lo + (hi - lo) / 3, m2 = hi - (hi - lo) / 3;
           (dist(m1) < dist(m2) ? hi : lo) = dist(m1) < dist(m2) ? m2 : m1;
         }

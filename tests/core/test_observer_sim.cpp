@@ -82,7 +82,7 @@ struct Stats {
   int link_ok = 0;   // detected with the right link
   int found = 0;     // detected, right link, point found
   std::vector<double> f_err, p_err;
-  int false_detections = 0;  // detected while no force acts
+  int false_detections = 0;        // detected while no force acts
   std::vector<std::string> links;  // wrongly reported links (first few)
 
   double median(std::vector<double> v) const {
@@ -130,10 +130,11 @@ Stats run(const RobotModel& robot, const PlantConfig& plant_config, const Observ
 }
 
 void report(const std::string& what, const Stats& s) {
-  std::printf("%-40s samples %4d detected %4d link %.3f found %.3f f_err %.3f N p_err %.2f mm%s%s\n",
-              what.c_str(), s.samples, s.detected, s.linkRate(), s.foundRate(), s.median(s.f_err),
-              1e3 * s.median(s.p_err), s.links.empty() ? "" : " wrong: ",
-              s.links.empty() ? "" : s.links.front().c_str());
+  std::printf(
+      "%-40s samples %4d detected %4d link %.3f found %.3f f_err %.3f N p_err %.4f mm%s%s\n",
+      what.c_str(), s.samples, s.detected, s.linkRate(), s.foundRate(), s.median(s.f_err),
+      1e3 * s.median(s.p_err),
+      s.links.empty() ? "" : " wrong: ", s.links.empty() ? "" : s.links.front().c_str());
 }
 
 struct SimCase {
@@ -184,6 +185,91 @@ INSTANTIATE_TEST_SUITE_P(
                       SimCase{"head_link", {0, 1, 0}, {0, 1, 0.5}, false},
                       SimCase{"r_thigh_link", {1, 0, 0}, {1, 0, -0.5}, true},
                       SimCase{"r_thigh_link", {0, -1, 0}, {0, -1, -0.5}, false}));
+
+class JvrcContact : public ::testing::TestWithParam<SimCase> {};
+
+TEST_P(JvrcContact, LinkForceAndPoint) { expectStaticContact(jvrc(), GetParam(), "jvrc"); }
+
+INSTANTIATE_TEST_SUITE_P(Links, JvrcContact,
+                         ::testing::Values(SimCase{"R_ELBOW_P_S", {1, 0, 0}, {1, 0, -0.5}, true},
+                                           SimCase{"L_ELBOW_P_S", {-1, 0, 0}, {-1, 0, -0.5}, false},
+                                           SimCase{"NECK_P_S", {1, 0, 0}, {1, 0, 0.3}, true},
+                                           SimCase{"R_HIP_Y_S", {1, 0, 0}, {1, 0, 0.0}, false},
+                                           SimCase{
+                                               "R_SHOULDER_Y_S", {0, -1, 0}, {0, -1, -0.5}, true}));
+
+// Realistic sensor noise and compliant feet, no contact, default configuration: nothing detected
+// in 10 s, with either residual.
+TEST(ObserverSim, NoFalseDetectionWithRealisticNoise) {
+  PlantConfig pc;
+  pc.noise = NoiseConfig::realistic();
+  pc.seed = 11;
+  for (auto residual :
+       {ObserverConfig::Residual::kAcceleration, ObserverConfig::Residual::kMomentum}) {
+    ObserverConfig oc;
+    oc.residual = residual;
+    Plant plant(ownRobot(), pc);
+    Observer obs(ownRobot(), plant.layout(), oc);
+    SensorFrame frame;
+    int detected = 0;
+    double worst = 0.0;
+    while (plant.time() < 10.0) {
+      plant.step(&frame, nullptr);
+      const Estimate& e = obs.update(frame);
+      detected += e.detected;
+      worst = std::max(worst, e.f_W.norm());
+    }
+    std::printf("noise, %s residual: largest |f| %.3f N (threshold %.3f N), %d detections\n",
+                residual == ObserverConfig::Residual::kMomentum ? "momentum" : "acceleration",
+                worst, obs.threshold(), detected);
+    EXPECT_EQ(detected, 0);
+    EXPECT_LT(worst, 0.5 * obs.threshold());
+  }
+}
+
+// The paper's HRP-4 experiment: static friction in the elbow hides the elbow torque of a push on
+// the elbow link. The paper's isolation reports the shoulder; the robust one, told the elbow's
+// friction, searches the successors' meshes with a line from the uncorrupted rows and reports the
+// elbow.
+TEST(ObserverSim, ElbowFrictionPaperFailsRobustRecovers) {
+  const RobotModel& robot = ownRobot();
+  PlantConfig pc;
+  pc.noise = NoiseConfig::none();
+  pc.feet = PlantConfig::Feet::kWelded;
+  pc.joint_friction["r_elbow"] = JointFriction{2.0, 0.0, 4.0};
+  pc.contacts = {contactOn(robot, "r_elbow_link", {1, 0, 0}, {1, 0, -0.6}, -25.0, 10.0)};
+  ObserverConfig oc;
+  oc.selection = ObserverConfig::Selection::kPush;
+  {
+    Plant plant(robot, pc);
+    Observer paper(robot, plant.layout(), oc);
+    SensorFrame frame;
+    TruthFrame truth;
+    int samples = 0, shoulder = 0;
+    double elbow_residual = 0.0;
+    while (plant.time() < 2.0) {
+      plant.step(&frame, &truth);
+      const Estimate& e = paper.update(frame);
+      if (truth.t < 0.8) continue;
+      ++samples;
+      shoulder +=
+          e.detected && e.body >= 0 && robot.bodies[e.body].name.rfind("r_shoulder", 0) == 0;
+      elbow_residual =
+          std::max(elbow_residual,
+                   std::abs(e.residual[6 + robot.joints[robot.jointIndex("r_elbow")].coordinate]));
+    }
+    std::printf("elbow friction, paper: shoulder on %d of %d samples, |tau_delta elbow| <= %.3f\n",
+                shoulder, samples, elbow_residual);
+    EXPECT_GE(shoulder, 0.99 * samples);
+  }
+  oc.isolation = ObserverConfig::Isolation::kRobust;
+  oc.joint_friction["r_elbow"] = 4.0;
+  const Stats s = run(robot, pc, oc, 2.0);
+  report("elbow friction, robust", s);
+  EXPECT_GE(s.linkRate(), 0.99);
+  EXPECT_GE(s.foundRate(), 0.95);
+  EXPECT_LT(s.median(s.p_err), 5e-3);
+}
 
 }  // namespace
 }  // namespace proprio

@@ -19,19 +19,19 @@ namespace proprio {
 
 /// One crossing of the line p + t d with the mesh, in the mesh's frame.
 struct LineCrossing {
-  double t = 0.0;                                  ///< parameter along the line
-  Eigen::Vector3d p = Eigen::Vector3d::Zero();     ///< crossing point
-  Eigen::Vector3d n = Eigen::Vector3d::Zero();     ///< outward unit normal of the triangle
-  int triangle = -1;                               ///< index into TriangleMesh::triangles
-  bool entering = false;                           ///< d . n < 0: the line enters the body here
+  double t = 0.0;                               ///< parameter along the line
+  Eigen::Vector3d p = Eigen::Vector3d::Zero();  ///< crossing point
+  Eigen::Vector3d n = Eigen::Vector3d::Zero();  ///< outward unit normal of the triangle
+  int triangle = -1;                            ///< index into TriangleMesh::triangles
+  bool entering = false;                        ///< d . n < 0: the line enters the body here
 };
 
 /// The mesh point nearest to a line.
 struct LineNearest {
-  bool valid = false;  ///< false for an empty mesh
+  bool valid = false;                                ///< false for an empty mesh
   Eigen::Vector3d p_mesh = Eigen::Vector3d::Zero();  ///< nearest point on the mesh
   Eigen::Vector3d p_line = Eigen::Vector3d::Zero();  ///< its closest point on the line
-  double t = 0.0;         ///< parameter of p_line
+  double t = 0.0;                                    ///< parameter of p_line
   double distance = 0.0;  ///< |p_mesh - p_line| (0 when the line crosses the mesh)
   int triangle = -1;
 };

@@ -15,7 +15,10 @@
 /// the accelerometer's specific force plus g minus the lever-arm terms from the IMU origin to the
 /// base origin.
 ///
-/// Per-sample path: no heap allocation after construction (tested).
+/// Per-sample path: no heap allocation after construction (tested). The residual is evaluated by
+/// an allocation-free recursive Newton-Euler pass on the RobotModel (Simbody's inverse dynamics
+/// allocates temporaries on every call); it computes exactly what Multibody's calcResidual does
+/// and is checked against it to rounding (tests/core/test_observer.cpp).
 
 #include <Eigen/Core>
 #include <map>
