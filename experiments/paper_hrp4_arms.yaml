@@ -26,7 +26,7 @@ robot:
 simulation:
   duration: 29.0
   rate: 200
-  seed: 2018
+  seed: 1
   feet: compliant
   joint_friction:
     "*": {coulomb: 0.1, static: 0.15, viscous: 0.05}
@@ -81,6 +81,7 @@ observer:
   release_ratio: 0.8     # hysteresis against noise
   debounce: 2
   joint_threshold: 0.8   # N m, above friction, noise and the torque bias (0.2 N m std)
+  tare: 1.0              # s standing still before the first push: calibrates the model's offset
 
 # One run, two observers on the same sensor stream: estimates_paper.csv, estimates_robust.csv
 # (estimates.csv is the first), metrics.json with both and, per contact, the link each found.

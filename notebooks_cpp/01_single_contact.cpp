@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <sstream>
 #include <vector>
 
@@ -52,14 +53,28 @@ int main(int argc, char** argv) {
 
   // ## 2. The plant
   // A Simbody simulation of the robot standing on compliant feet under high-gain joint PD
-  // control. One external force pulls on the right elbow link at a point of its cover, from 1 s
-  // to 3 s with a 0.2 s ramp. The plant reports only what a real robot's sensors give (SensorFrame)
-  // and, on a separate channel, the truth (TruthFrame).
+  // control, knees slightly bent and arms forward as HRP-4 in the paper (with the arms hanging
+  // straight, a pull can pass through the shoulder axes, which then carry no torque and stop the
+  // paper's search short of the elbow). One external force pulls on the right elbow link at a
+  // point of its cover, from 1 s to 3 s with a 0.2 s ramp. The plant reports only what a real
+  // robot's sensors give (SensorFrame) and, on a separate channel, the truth (TruthFrame).
   proprio::PlantConfig plant_config;
+  plant_config.posture = {{"r_hip_pitch", -0.3},
+                          {"r_knee", 0.6},
+                          {"r_ankle_pitch", -0.3},
+                          {"l_hip_pitch", -0.3},
+                          {"l_knee", 0.6},
+                          {"l_ankle_pitch", -0.3},
+                          {"r_shoulder_pitch", -0.5},
+                          {"l_shoulder_pitch", -0.5},
+                          {"r_shoulder_roll", -0.2},
+                          {"l_shoulder_roll", 0.2},
+                          {"r_elbow", -0.5},
+                          {"l_elbow", -0.5}};
   proprio::ExternalForce pull;
   pull.link = "r_elbow_link";
-  pull.p_L = Eigen::Vector3d(0.0, -0.04, -0.06);
-  pull.f = Eigen::Vector3d(10.0, -20.0, 10.0);
+  pull.p_L = Eigen::Vector3d(0.0, -0.0308, -0.08);
+  pull.f = Eigen::Vector3d(-15.0, -18.0, -12.0);
   pull.start = 1.0;
   pull.end = 3.0;
   pull.ramp = 0.2;
@@ -71,9 +86,12 @@ int main(int argc, char** argv) {
 
   // ## 3. The observer
   // The paper's configuration: acceleration residual, depth-first isolation, the chain's rows for
-  // the line of action, the link's mesh for the contact point, a pulling force.
+  // the line of action, the link's mesh for the contact point, a pulling force. Without noise the
+  // joint threshold can be low and the differentiator fast.
   proprio::ObserverConfig observer_config;
   observer_config.rate = plant_config.rate;
+  observer_config.joint_threshold = 0.05;
+  observer_config.filter_cutoff = 40.0;
   proprio::Observer observer(robot, plant.layout(), observer_config);
   report << "## 3. The observer\n\n"
          << "Detection threshold " << observer.threshold() << " N (1.5 % of the weight), residual "
@@ -86,6 +104,7 @@ int main(int argc, char** argv) {
   proprio::TruthFrame truth;
   int detected = 0, in_contact = 0, link_correct = 0, found = 0, false_alarms = 0;
   std::vector<double> force_errors, point_errors, update_us;
+  std::map<std::string, int> links_found;
   const int elbow = robot.bodyIndex(pull.link);
   while (plant.time() < 4.0) {
     plant.step(&sensors, &truth);
@@ -102,6 +121,7 @@ int main(int argc, char** argv) {
     }
     ++detected;
     force_errors.push_back((e.f_W - f_true).norm());
+    ++links_found[e.body >= 0 ? robot.bodies[e.body].name : "(none)"];
     if (e.body != elbow) continue;
     ++link_correct;
     if (!e.point_found) continue;
@@ -117,7 +137,9 @@ int main(int argc, char** argv) {
   std::snprintf(line, sizeof line,
                 "Median force error %.3f N, median point error %.2f mm, median update %.1f us.\n",
                 median(force_errors), median(point_errors) * 1e3, median(update_us));
-  report << line;
+  report << line << "\nLinks the observer isolated while in contact:";
+  for (const auto& [name, count] : links_found) report << " `" << name << "` " << count;
+  report << ".\n";
 
   std::ofstream(out_dir / "report.md") << report.str();
   std::cout << report.str();

@@ -65,6 +65,10 @@ struct Observer::Impl {
   Eigen::Vector4d last_quat = Eigen::Vector4d(0, 0, 0, 1);
 
   Eigen::VectorXd nu_dot, raw_residual, residual, prev_dq;
+  // Standstill calibration (ObserverConfig::tare_time): samples in the window, those skipped
+  // while the filters settle, samples seen so far, their sum, and the offset subtracted.
+  int tare_samples = 0, tare_skip = 0, tare_count = 0;
+  Eigen::VectorXd tare_sum, offset;
   Eigen::Vector3d prev_omega = Eigen::Vector3d::Zero();
   std::vector<AppliedWrench> wrenches;
   Eigen::Matrix<double, 6, Eigen::Dynamic> J;
@@ -109,6 +113,8 @@ void checkConfig(const ObserverConfig& c) {
   if (!(c.release_ratio > 0.0 && c.release_ratio <= 1.0))
     fail("expected release_ratio in (0, 1], got " + std::to_string(c.release_ratio));
   if (c.debounce < 0) fail("expected debounce >= 0, got " + std::to_string(c.debounce));
+  if (!(c.tare_time >= 0.0 && std::isfinite(c.tare_time)))
+    fail("expected tare_time >= 0 s, got " + std::to_string(c.tare_time));
   if (!(c.momentum_gain > 0.0 && c.momentum_gain < c.rate))
     fail("expected 0 < momentum_gain < rate = " + std::to_string(c.rate) + " 1/s, got " +
          std::to_string(c.momentum_gain));
@@ -253,6 +259,9 @@ Observer::Impl::Impl(const RobotModel& model, const SensorLayout& layout,
   u = Eigen::VectorXd::Zero(nch);
   q = dq = ddq = tau = prev_dq = Eigen::VectorXd::Zero(dof);
   nu_dot = raw_residual = residual = Eigen::VectorXd::Zero(nv);
+  tare_sum = offset = Eigen::VectorXd::Zero(nv);
+  tare_samples = static_cast<int>(std::lround(cfg.tare_time * cfg.rate));
+  tare_skip = tare_samples / 2;
   wrenches.resize(ns);
   for (int s = 0; s < ns; ++s) {
     wrenches[s].body = sensors[s].body;
@@ -341,6 +350,11 @@ void Observer::Impl::computeResidual() {
   nu_dot.segment<3>(3) = a_WIo - alpha.cross(r_W) - omega.cross(omega.cross(r_W));
 
   dyn.residual(nu_dot, tau, wrenches, &raw_residual);
+  if (tare_count < tare_samples) {
+    if (tare_count >= tare_skip) tare_sum += raw_residual;
+    if (++tare_count == tare_samples) offset = tare_sum / double(tare_samples - tare_skip);
+  }
+  raw_residual -= offset;
   if (cfg.residual == ObserverConfig::Residual::kAcceleration) {
     residual = raw_residual;
   } else if (first) {
@@ -649,7 +663,10 @@ const Estimate& Observer::update(const SensorFrame& frame) {
   est.miss_distance = 0.0;
 
   const double mag = est.f_W.norm();
-  if (m.detected) {
+  if (m.tare_count < m.tare_samples) {
+    m.detected = false;  // calibrating: the stream is declared contact-free
+    m.above = 0;
+  } else if (m.detected) {
     if (mag < m.cfg.release_ratio * m.threshold) {
       m.detected = false;
       m.above = 0;
@@ -689,6 +706,9 @@ void Observer::reset() {
   m.above = 0;
   m.has_previous_point = false;
   m.residual.setZero();
+  m.tare_count = 0;
+  m.tare_sum.setZero();
+  m.offset.setZero();
   m.last_quat = Eigen::Vector4d(0, 0, 0, 1);
   m.p_WB.setZero();
   for (Sensor& s : m.sensors) s.anchored = false;

@@ -353,11 +353,23 @@ class Parser {
   }
 
   ScenarioObserver parseObserver(const YAML::Node& n, const std::string& path, bool variant) {
-    std::vector<std::string> known{
-        "threshold",       "residual",         "isolation",      "rows",
-        "surface",         "selection",        "release_ratio",  "debounce",
-        "filter_cutoff",   "filter_damping",   "delay_matching", "momentum_gain",
-        "joint_threshold", "joint_thresholds", "joint_friction", "friction_margin"};
+    std::vector<std::string> known{"threshold",
+                                   "residual",
+                                   "isolation",
+                                   "rows",
+                                   "surface",
+                                   "selection",
+                                   "release_ratio",
+                                   "debounce",
+                                   "filter_cutoff",
+                                   "filter_damping",
+                                   "delay_matching",
+                                   "momentum_gain",
+                                   "joint_threshold",
+                                   "joint_thresholds",
+                                   "joint_friction",
+                                   "friction_margin",
+                                   "tare"};
     if (variant) known.insert(known.begin(), "name");
     checkKeys(n, path, known);
     ScenarioObserver o;
@@ -420,6 +432,7 @@ class Parser {
     }
     if (n["momentum_gain"])
       o.momentum_gain = positive(n["momentum_gain"], path + ".momentum_gain", " (1/s)");
+    if (n["tare"]) o.tare = nonNegative(n["tare"], path + ".tare", " (s)");
     if (n["joint_threshold"])
       o.joint_threshold = positive(n["joint_threshold"], path + ".joint_threshold", " (N m)");
     return o;
@@ -484,6 +497,7 @@ ScenarioObserver ScenarioObserver::mergedWith(const ScenarioObserver& over) cons
   take(o.filter_damping, over.filter_damping);
   take(o.delay_matching, over.delay_matching);
   take(o.momentum_gain, over.momentum_gain);
+  take(o.tare, over.tare);
   take(o.joint_threshold, over.joint_threshold);
   take(o.joint_thresholds, over.joint_thresholds);
   take(o.joint_friction, over.joint_friction);
@@ -694,6 +708,7 @@ ObserverConfig toObserverConfig(const ScenarioObserver& o, double rate) {
   if (o.filter_damping) c.filter_damping = *o.filter_damping;
   if (o.delay_matching) c.delay_matching = *o.delay_matching;
   if (o.momentum_gain) c.momentum_gain = *o.momentum_gain;
+  if (o.tare) c.tare_time = *o.tare;
   if (o.joint_threshold) c.joint_threshold = *o.joint_threshold;
   if (o.joint_thresholds) c.joint_thresholds = *o.joint_thresholds;
   if (o.joint_friction) c.joint_friction = *o.joint_friction;

@@ -85,6 +85,12 @@ struct ObserverConfig {
   bool delay_matching = true;
   /// Gain K_O of the momentum observer, 1/s (kMomentum).
   double momentum_gain = 50.0;
+  /// Standstill calibration, s (0 = off): the first tare_time seconds of the stream (after
+  /// construction or reset()) are declared contact-free; the mean raw residual over their second
+  /// half is taken as the model's offset (e.g. mass errors: the base force rows carry
+  /// -sum(delta m) g) and subtracted from then on. Nothing is detected during the window. The
+  /// usual practice on a real robot standing still before an experiment.
+  double tare_time = 0.0;
 
   /// Default per-joint isolation threshold on |tau_delta_j|, N m (N for a prismatic joint).
   double joint_threshold = 0.5;

@@ -95,6 +95,7 @@ struct ScenarioObserver {
   std::optional<double> filter_damping;   ///< damping ratio of the differentiator
   std::optional<bool> delay_matching;     ///< low-pass every signal like the acceleration
   std::optional<double> momentum_gain;    ///< 1/s, gain of the momentum observer
+  std::optional<double> tare;             ///< s, standstill calibration window at the start
   std::optional<double> joint_threshold;  ///< N m, isolation threshold of every joint
   /// N m by joint name, override joint_threshold.
   std::optional<std::map<std::string, double>> joint_thresholds;
