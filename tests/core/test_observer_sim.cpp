@@ -147,7 +147,7 @@ struct SimCase {
 void expectStaticContact(const RobotModel& robot, const SimCase& c, const std::string& name) {
   PlantConfig pc;
   pc.noise = NoiseConfig::none();
-  pc.feet = PlantConfig::Feet::kWelded;
+  pc.feet = PlantConfig::Feet::kCompliant;
   pc.contacts = {contactOn(robot, c.link, c.dir_L, c.frac, c.push ? -25.0 : 25.0, c.side)};
   ObserverConfig oc;
   oc.selection = c.push ? ObserverConfig::Selection::kPush : ObserverConfig::Selection::kPull;
@@ -235,7 +235,7 @@ TEST(ObserverSim, ElbowFrictionPaperFailsRobustRecovers) {
   const RobotModel& robot = ownRobot();
   PlantConfig pc;
   pc.noise = NoiseConfig::none();
-  pc.feet = PlantConfig::Feet::kWelded;
+  pc.feet = PlantConfig::Feet::kCompliant;
   pc.joint_friction["r_elbow"] = JointFriction{2.0, 0.0, 4.0};
   pc.contacts = {contactOn(robot, "r_elbow_link", {1, 0, 0}, {1, 0, -0.6}, -25.0, 10.0)};
   ObserverConfig oc;
