@@ -31,13 +31,6 @@ struct UrdfFacts {
   int dof() const { return moving_joints - mimic_joints; }
 };
 
-std::string readText(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
 std::string attr(const std::string& tag, const std::string& name) {
   const size_t p = tag.find(" " + name + "=");
   if (p == std::string::npos) return "";
@@ -69,7 +62,7 @@ std::vector<std::pair<std::string, std::string>> elements(const std::string& xml
 }
 
 UrdfFacts readFacts(const std::string& path) {
-  const std::string xml = readText(path);
+  const std::string xml = test::readFile(path);
   UrdfFacts f;
   for (const auto& [tag, body] : elements(xml, "link")) {
     ++f.links;

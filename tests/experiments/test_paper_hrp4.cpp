@@ -15,13 +15,6 @@
 namespace proprio {
 namespace {
 
-std::string slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
 TEST(PaperHrp4, ForceWithinThreeNewtonsAndLinksPerMethod) {
   const std::string dir = test::makeTempDir("proprio-paper-hrp4");
   RunOptions options;
@@ -35,7 +28,7 @@ TEST(PaperHrp4, ForceWithinThreeNewtonsAndLinksPerMethod) {
                         "sensors.csv", "metrics.json", "force.svg", "robot.svg", "force_paper.svg",
                         "force_robust.svg", "robot_paper.svg", "robot_robust.svg"})
     EXPECT_TRUE(std::filesystem::exists(dir + "/" + f)) << f;
-  EXPECT_EQ(slurp(dir + "/estimates.csv"), slurp(dir + "/estimates_paper.csv"));
+  EXPECT_EQ(test::readFile(dir + "/estimates.csv"), test::readFile(dir + "/estimates_paper.csv"));
 
   std::ifstream in(dir + "/metrics.json");
   const nlohmann::json m = nlohmann::json::parse(in);

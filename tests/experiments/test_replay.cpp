@@ -13,13 +13,6 @@
 namespace proprio {
 namespace {
 
-std::string slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
 /// Runs the CLI with `args`, stdout and stderr into `log`; returns the exit status.
 int cli(const std::string& args, const std::string& log) {
   const std::string cmd = std::string(PROPRIO_CLI) + " " + args + " > " + log + " 2>&1";
@@ -46,14 +39,15 @@ TEST(Replay, GivesTheSameEstimatesAsRun) {
   const std::string dir = test::makeTempDir("proprio-replay");
   test::writeFile(dir + "/s.yaml", scenario());
   ASSERT_EQ(cli("run " + dir + "/s.yaml --out " + dir + "/run", dir + "/run.log"), 0)
-      << slurp(dir + "/run.log");
+      << test::readFile(dir + "/run.log");
   ASSERT_EQ(cli("replay " + dir + "/run/sensors.csv --robot " + test::ownModelUrdf() +
                     " --scenario " + dir + "/s.yaml --out " + dir + "/replay --no-progress",
                 dir + "/replay.log"),
             0)
-      << slurp(dir + "/replay.log");
+      << test::readFile(dir + "/replay.log");
   for (const char* f : {"estimates.csv", "estimates_paper.csv", "estimates_robust.csv"}) {
-    const std::string a = slurp(dir + "/run/" + f), b = slurp(dir + "/replay/" + f);
+    const std::string a = test::readFile(dir + "/run/" + f),
+                      b = test::readFile(dir + "/replay/" + f);
     EXPECT_GT(a.size(), 1000u) << f;
     EXPECT_TRUE(a == b) << f << " differs between run and replay";
   }
@@ -66,7 +60,7 @@ TEST(Replay, GivesTheSameEstimatesAsRun) {
   EXPECT_TRUE(std::filesystem::exists(dir + "/replay/force.svg"));
   EXPECT_FALSE(std::filesystem::exists(dir + "/replay/truth.csv"));
   // Progress on stderr and the summary table on stdout.
-  const std::string run_log = slurp(dir + "/run.log");
+  const std::string run_log = test::readFile(dir + "/run.log");
   EXPECT_NE(run_log.find("proprio run: t"), std::string::npos);
   EXPECT_NE(run_log.find("variant"), std::string::npos);
   EXPECT_NE(run_log.find("r_elbow_link"), std::string::npos);
@@ -79,7 +73,7 @@ TEST(Replay, CliRefusesABrokenScenarioBeforeWritingAnything) {
   bad.replace(bad.find("r_elbow_link"), 12, "r_elbo_link");
   test::writeFile(dir + "/bad.yaml", bad);
   EXPECT_EQ(cli("run " + dir + "/bad.yaml --out " + dir + "/out", dir + "/log"), 1);
-  const std::string log = slurp(dir + "/log");
+  const std::string log = test::readFile(dir + "/log");
   EXPECT_NE(log.find("proprio run: error: " + dir +
                      "/bad.yaml:8: contacts[0].link: robot "
                      "'proprio_humanoid' has no link 'r_elbo_link' (hint: did you mean "
@@ -96,7 +90,7 @@ TEST(Replay, RefusesAMissingLog) {
       cli("replay " + dir + "/none.csv --robot " + test::ownModelUrdf() + " --out " + dir + "/out",
           dir + "/log"),
       1);
-  EXPECT_NE(slurp(dir + "/log").find("none.csv"), std::string::npos);
+  EXPECT_NE(test::readFile(dir + "/log").find("none.csv"), std::string::npos);
   std::filesystem::remove_all(dir);
 }
 

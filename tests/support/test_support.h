@@ -12,6 +12,8 @@ std::string jvrcUrdf();
 std::string jvrcPackageDir();
 /// A fresh empty folder under the system temp dir, unique per call.
 std::string makeTempDir(const std::string& prefix);
+/// The whole content of the file at `path` (empty when it cannot be read).
+std::string readFile(const std::string& path);
 /// Writes `text` to `path`.
 void writeFile(const std::string& path, const std::string& text);
 
