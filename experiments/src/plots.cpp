@@ -289,7 +289,7 @@ std::string robotPlotSvg(const RobotModel& robot, const RobotPlotData& d) {
   const double panel_h = 560.0;
   const double scale = panel_h / (hi.z() - lo.z());
   const double w0 = (hi.y() - lo.y()) * scale, w1 = (hi.x() - lo.x()) * scale;
-  const double W = w0 + w1 + 60, H = panel_h + 90;
+  const double W = w0 + w1 + 60, H = panel_h + 110;
   std::string svg = "<svg xmlns='http://www.w3.org/2000/svg' width='" + fmt(W) + "' height='" +
                     fmt(H) + "' font-family='sans-serif' font-size='12'>\n";
   svg += "<rect width='100%' height='100%' fill='white'/>\n";
@@ -346,9 +346,10 @@ std::string robotPlotSvg(const RobotModel& robot, const RobotPlotData& d) {
     }
     x_off += pw + 20.0;
   }
-  svg += "<text x='20' y='" + fmt(H - 14) +
+  svg += "<text x='20' y='" + fmt(H - 30) +
          "'>lines of action (blue), contact points found (red dots), true points (green "
-         "crosses); isolated link filled orange, true link outlined green</text>\n";
+         "crosses);</text>\n<text x='20' y='" +
+         fmt(H - 12) + "'>isolated link filled orange, true link outlined green</text>\n";
   svg += "</svg>\n";
   return svg;
 }
