@@ -115,6 +115,57 @@ TEST(Plant, ExternalForceShowsInTheFeet) {
   EXPECT_LT((change + f).norm(), 0.01 * f.norm()) << "change " << change.transpose();
 }
 
+// The floor is a contact model, not a weld: under a moderate push the feet stay where they are;
+// a hard one makes the robot slip or tip, and the base travels.
+struct Pushed {
+  double foot_travel = 0;  // largest horizontal travel of a foot, m
+  double base_travel = 0;  // horizontal travel of the base, m
+  double tilt = 0;         // rotation of the base, rad
+};
+
+Pushed pushBase(double force_N) {
+  PlantConfig config;
+  ExternalForce e;
+  e.link = "base_link";
+  e.f = Eigen::Vector3d(force_N, 0.0, 0.0);
+  e.start = 0.2;
+  e.end = 1.2;
+  e.ramp = 0.2;
+  config.contacts = {e};
+  Plant plant(ownModel(), config);
+  Multibody mb(plant.robot());
+  MultibodyWorkspace ws(mb);
+  const auto feet = [&] {
+    setState(mb, ws, plant.trueState());
+    std::vector<Eigen::Vector3d> p;
+    for (int b : plant.footBodies()) p.push_back(calcBodyPose(mb, ws, b).translation());
+    return p;
+  };
+  const Eigen::Isometry3d X0 = plant.trueState().X_WB;
+  const std::vector<Eigen::Vector3d> feet0 = feet();
+  SensorFrame s;
+  while (plant.time() < 1.2) plant.step(&s, nullptr);
+  const Eigen::Isometry3d X1 = plant.trueState().X_WB;
+  const std::vector<Eigen::Vector3d> feet1 = feet();
+  Pushed r;
+  for (size_t k = 0; k < feet0.size(); ++k)
+    r.foot_travel = std::max(r.foot_travel, (feet1[k] - feet0[k]).head<2>().norm());
+  r.base_travel = (X1.translation() - X0.translation()).head<2>().norm();
+  r.tilt = Eigen::AngleAxisd(X0.linear().transpose() * X1.linear()).angle();
+  return r;
+}
+
+TEST(Plant, CompliantFeetHoldAModeratePushAndGiveWayToAHardOne) {
+  const Pushed held = pushBase(20.0);
+  RecordProperty("foot_travel_20N_m", sci(held.foot_travel));
+  EXPECT_LT(held.foot_travel, 1e-3) << "the feet stick under a 20 N push";
+  EXPECT_LT(held.tilt, 0.02);
+  const Pushed hard = pushBase(600.0);
+  RecordProperty("base_travel_600N_m", sci(hard.base_travel));
+  EXPECT_GT(hard.foot_travel, 0.05) << "a 600 N push (1.5 x the weight) makes the feet slip";
+  EXPECT_GT(hard.base_travel, 0.1);
+}
+
 TEST(Plant, WeldedFeetBalanceGravityAndTheForce) {
   PlantConfig config;
   config.feet = PlantConfig::Feet::kWelded;
