@@ -120,6 +120,8 @@ void checkConfig(const ObserverConfig& c) {
          std::to_string(c.momentum_gain));
   if (!(c.joint_threshold >= 0.0))
     fail("expected joint_threshold >= 0 N m, got " + std::to_string(c.joint_threshold));
+  if (!(c.stiffness_deflection >= 0.0))
+    fail("expected stiffness_deflection >= 0 rad, got " + std::to_string(c.stiffness_deflection));
   if (!(c.friction_margin >= 0.0))
     fail("expected friction_margin >= 0, got " + std::to_string(c.friction_margin));
   if (!(c.rank_tolerance > 0.0 && c.rank_tolerance < 1.0))
@@ -211,11 +213,14 @@ Observer::Impl::Impl(const RobotModel& model, const SensorLayout& layout,
       fail("joint_thresholds: '" + name + "' expected >= 0, got " + std::to_string(value));
     joint_thresholds[j.coordinate] = value;
   }
-  for (const auto& [name, value] : cfg.joint_friction) {
-    const Joint& j = robot.joints[jointByName(robot, name, "joint_friction")];
-    if (j.isMimic()) fail("joint_friction: '" + name + "' is a mimic joint");
-    if (!(value >= 0.0))
-      fail("joint_friction: '" + name + "' expected >= 0, got " + std::to_string(value));
+  for (const auto* table : {&cfg.joint_friction, &cfg.joint_stiffness}) {
+    const char* what = table == &cfg.joint_friction ? "joint_friction" : "joint_stiffness";
+    for (const auto& [name, value] : *table) {
+      const Joint& j = robot.joints[jointByName(robot, name, what)];
+      if (j.isMimic()) fail(std::string(what) + ": '" + name + "' is a mimic joint");
+      if (!(value >= 0.0))
+        fail(std::string(what) + ": '" + name + "' expected >= 0, got " + std::to_string(value));
+    }
   }
   if (cfg.isolation == ObserverConfig::Isolation::kRobust) {
     for (const Joint& j : robot.joints) {
@@ -224,8 +229,11 @@ Observer::Impl::Impl(const RobotModel& model, const SensorLayout& layout,
       const double friction = it != cfg.joint_friction.end() ? it->second
                               : cfg.use_model_friction       ? j.friction
                                                              : 0.0;
+      const auto k = cfg.joint_stiffness.find(j.name);
+      const double stiffness = k != cfg.joint_stiffness.end() ? k->second : 0.0;
       joint_thresholds[j.coordinate] =
-          std::max(joint_thresholds[j.coordinate], cfg.friction_margin * friction);
+          std::max(joint_thresholds[j.coordinate],
+                   cfg.friction_margin * (friction + stiffness * cfg.stiffness_deflection));
     }
   }
 

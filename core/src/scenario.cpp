@@ -369,6 +369,8 @@ class Parser {
                                    "joint_thresholds",
                                    "joint_friction",
                                    "friction_margin",
+                                   "joint_stiffness",
+                                   "stiffness_deflection",
                                    "tare"};
     if (variant) known.insert(known.begin(), "name");
     checkKeys(n, path, known);
@@ -419,17 +421,23 @@ class Parser {
       o.delay_matching = boolean(n["delay_matching"], path + ".delay_matching");
     if (n["friction_margin"])
       o.friction_margin = positive(n["friction_margin"], path + ".friction_margin", "");
-    for (const char* key : {"joint_thresholds", "joint_friction"}) {
+    for (const char* key : {"joint_thresholds", "joint_friction", "joint_stiffness"}) {
       const YAML::Node m = n[key];
       if (!m) continue;
       const std::string sub = path + "." + key;
       recordKeys(m, sub);
+      const bool stiffness = std::string(key) == "joint_stiffness";
       std::map<std::string, double> values;
       for (auto it = m.begin(); it != m.end(); ++it)
-        values[it->first.Scalar()] =
-            nonNegative(it->second, sub + "." + it->first.Scalar(), " (N m)");
-      (std::string(key) == "joint_thresholds" ? o.joint_thresholds : o.joint_friction) = values;
+        values[it->first.Scalar()] = nonNegative(it->second, sub + "." + it->first.Scalar(),
+                                                 stiffness ? " (N m/rad)" : " (N m)");
+      (stiffness                                ? o.joint_stiffness
+       : std::string(key) == "joint_thresholds" ? o.joint_thresholds
+                                                : o.joint_friction) = values;
     }
+    if (n["stiffness_deflection"])
+      o.stiffness_deflection =
+          nonNegative(n["stiffness_deflection"], path + ".stiffness_deflection", " (rad)");
     if (n["momentum_gain"])
       o.momentum_gain = positive(n["momentum_gain"], path + ".momentum_gain", " (1/s)");
     if (n["tare"]) o.tare = nonNegative(n["tare"], path + ".tare", " (s)");
@@ -501,6 +509,8 @@ ScenarioObserver ScenarioObserver::mergedWith(const ScenarioObserver& over) cons
   take(o.joint_threshold, over.joint_threshold);
   take(o.joint_thresholds, over.joint_thresholds);
   take(o.joint_friction, over.joint_friction);
+  take(o.joint_stiffness, over.joint_stiffness);
+  take(o.stiffness_deflection, over.stiffness_deflection);
   take(o.friction_margin, over.friction_margin);
   return o;
 }
@@ -607,9 +617,11 @@ void validateScenario(Scenario* scenario, const RobotModel& robot) {
     const std::string base = sc.variants[v].name.empty()
                                  ? std::string("observer")
                                  : "observer_variants[" + std::to_string(v) + "]";
-    for (const auto* m : {&o.joint_thresholds, &o.joint_friction}) {
+    for (const auto* m : {&o.joint_thresholds, &o.joint_friction, &o.joint_stiffness}) {
       if (!*m) continue;
-      const std::string key = m == &o.joint_thresholds ? "joint_thresholds" : "joint_friction";
+      const std::string key = m == &o.joint_thresholds ? "joint_thresholds"
+                              : m == &o.joint_friction ? "joint_friction"
+                                                       : "joint_stiffness";
       const std::string prefix =
           sc.lines.count(base + "." + key) ? base + "." + key : "observer." + key;
       for (const auto& entry : **m) checkJoint(prefix + "." + entry.first, entry.first);
@@ -712,6 +724,8 @@ ObserverConfig toObserverConfig(const ScenarioObserver& o, double rate) {
   if (o.joint_threshold) c.joint_threshold = *o.joint_threshold;
   if (o.joint_thresholds) c.joint_thresholds = *o.joint_thresholds;
   if (o.joint_friction) c.joint_friction = *o.joint_friction;
+  if (o.joint_stiffness) c.joint_stiffness = *o.joint_stiffness;
+  if (o.stiffness_deflection) c.stiffness_deflection = *o.stiffness_deflection;
   if (o.friction_margin) c.friction_margin = *o.friction_margin;
   return c;
 }

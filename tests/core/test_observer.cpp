@@ -464,6 +464,30 @@ TEST(Observer, HiddenElbowTorque) {
   EXPECT_LT((e.p_BC - c.p_BC).norm(), 1e-7);
 }
 
+TEST(Observer, RobustThresholdsFromFrictionAndStiffness) {
+  const RobotModel& robot = ownRobot();
+  const SensorLayout layout = layoutOf(robot);
+  ObserverConfig cfg;
+  cfg.joint_threshold = 0.5;
+  cfg.joint_friction["r_elbow"] = 2.0;
+  cfg.joint_stiffness["r_elbow"] = 1000.0;
+  cfg.joint_stiffness["l_knee"] = 100.0;
+  cfg.stiffness_deflection = 2e-3;
+  const int elbow = robot.joints[robot.jointIndex("r_elbow")].coordinate;
+  const int knee = robot.joints[robot.jointIndex("l_knee")].coordinate;
+  const Observer paper(robot, layout, cfg);
+  EXPECT_DOUBLE_EQ(paper.jointThresholds()[elbow], 0.5) << "the paper's search uses one threshold";
+  cfg.isolation = ObserverConfig::Isolation::kRobust;
+  const Observer robust(robot, layout, cfg);
+  EXPECT_NEAR(robust.jointThresholds()[elbow], 1.2 * (2.0 + 1000.0 * 2e-3), 1e-12);
+  EXPECT_DOUBLE_EQ(robust.jointThresholds()[knee], 0.5) << "1.2 * 0.2 N m stays below 0.5";
+  cfg.joint_stiffness["no_such_joint"] = 1.0;
+  EXPECT_THROW(Observer(robot, layout, cfg), std::invalid_argument);
+  cfg.joint_stiffness.erase("no_such_joint");
+  cfg.stiffness_deflection = -1.0;
+  EXPECT_THROW(Observer(robot, layout, cfg), std::invalid_argument);
+}
+
 TEST(Observer, MomentumResidualConverges) {
   const RobotModel& robot = ownRobot();
   FrameMaker maker(robot);

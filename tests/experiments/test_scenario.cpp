@@ -179,6 +179,12 @@ TEST(Scenario, RefusesUnknownJoint) {
                           "'proprio_humanoid' has no joint 'relbow'"),
             std::string::npos)
       << observer;
+  const std::string stiffness =
+      refusal(edit("joint_thresholds: {r_elbow: 0.3}", "joint_stiffness: {r_elbw: 300}"));
+  EXPECT_NE(stiffness.find("s.yaml:35: observer.joint_stiffness.r_elbw: robot "
+                           "'proprio_humanoid' has no joint 'r_elbw'"),
+            std::string::npos)
+      << stiffness;
 }
 
 TEST(Scenario, RefusesPostureOutsideLimits) {

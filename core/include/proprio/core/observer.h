@@ -97,11 +97,17 @@ struct ObserverConfig {
   /// Per-joint thresholds by joint name (N m); override joint_threshold. Unknown names throw.
   std::map<std::string, double> joint_thresholds;
   /// kRobust: estimated friction per joint name (N m), e.g. static friction identified on the
-  /// robot; the joint's threshold becomes max(threshold, friction_margin * friction). Joints not
-  /// listed use the model's Joint::friction when use_model_friction.
+  /// robot, and position-control stiffness per joint name (N m/rad, the PD gain); the joint's
+  /// threshold becomes max(threshold, friction_margin * (friction + stiffness *
+  /// stiffness_deflection)): a stiff joint turns a small unmodelled deflection (encoder
+  /// resolution, backlash, transmission compliance) into torque the model cannot explain.
+  /// Joints not listed in joint_friction use the model's Joint::friction when use_model_friction.
   std::map<std::string, double> joint_friction;
+  std::map<std::string, double> joint_stiffness;
   bool use_model_friction = true;
   double friction_margin = 1.2;
+  /// rad; see joint_stiffness.
+  double stiffness_deflection = 1e-3;
 
   /// A contact detected while no joint exceeds its threshold is on the root body (a contact on
   /// the root gives no joint torque); false reports EstimateStatus::kNotIsolated instead.

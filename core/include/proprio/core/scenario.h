@@ -102,6 +102,9 @@ struct ScenarioObserver {
   /// N m by joint name: identified friction (robust isolation raises thresholds to it).
   std::optional<std::map<std::string, double>> joint_friction;
   std::optional<double> friction_margin;  ///< robust: threshold >= margin * friction
+  /// N m/rad by joint name: position-control stiffness (robust thresholds).
+  std::optional<std::map<std::string, double>> joint_stiffness;
+  std::optional<double> stiffness_deflection;  ///< rad, deflection the stiffness turns into torque
 
   /// This section with every key set in `over` replaced.
   ScenarioObserver mergedWith(const ScenarioObserver& over) const;
