@@ -256,6 +256,26 @@ TEST_P(MultibodyOnRobot, MassMatrixIsSymmetricPositiveDefiniteAndMatchesNewtonEu
 
 INSTANTIATE_TEST_SUITE_P(Robots, MultibodyOnRobot, ::testing::Values("proprio_humanoid", "jvrc1"));
 
+TEST(Multibody, FixedBaseResidualMatchesRecursiveNewtonEuler) {
+  LoadOptions opt;
+  opt.load_meshes = false;
+  opt.floating_base = false;
+  opt.packages["jvrc_description"] = test::jvrcPackageDir();
+  const RobotModel robot = loadUrdf(test::jvrcUrdf(), opt);
+  const Multibody model(robot);
+  ASSERT_EQ(model.nv(), robot.dof());
+  MultibodyWorkspace ws(model);
+  std::mt19937_64 rng(42);
+  Eigen::VectorXd residual(model.nv());
+  for (int trial = 0; trial < 20; ++trial) {
+    const Motion m = randomMotion(robot, rng);
+    setState(model, ws, m.x);
+    calcResidual(model, ws, packNuDot(robot, m), Eigen::VectorXd::Zero(robot.dof()), {}, &residual);
+    const Eigen::VectorXd expected = rnea(robot, m);
+    ASSERT_LT((residual - expected).norm(), 1e-9 * expected.norm()) << "trial " << trial;
+  }
+}
+
 TEST(Multibody, SizeMismatchNamesWhatWasExpected) {
   LoadOptions opt;
   opt.load_meshes = false;
