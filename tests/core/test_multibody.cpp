@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <random>
+#include <sstream>
 
 #include "proprio/core/multibody.h"
 #include "proprio/core/urdf_loader.h"
@@ -167,7 +168,9 @@ TEST_P(MultibodyOnRobot, ResidualMatchesRecursiveNewtonEulerAt100RandomStates) {
     ASSERT_LT(rel, 1e-9) << "trial " << trial << "\nsimbody " << residual.transpose()
                          << "\nrnea    " << expected.transpose();
   }
-  RecordProperty("worst_relative_error", std::to_string(worst));
+  std::ostringstream text;
+  text << std::scientific << worst;
+  RecordProperty("worst_relative_error", text.str());
 }
 
 TEST_P(MultibodyOnRobot, BaseRowsAtRestCarryExactlyTheWeight) {
