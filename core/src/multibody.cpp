@@ -3,6 +3,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "body_jacobian.h"
 #include "simbody_robot.h"
 
 namespace proprio {
@@ -208,37 +209,21 @@ void calcBodyJacobian(const Multibody& model, const MultibodyWorkspace& ws, int 
   if (body < 0 || body >= static_cast<int>(robot.bodies.size()))
     throw std::invalid_argument("calcBodyJacobian: body " + std::to_string(body) + " out of range");
   const auto& w = ws.impl();
-  J->setZero();
-  const Eigen::Vector3d p_WBo = toEigen(w.sb->bodies[body].getBodyOriginLocation(w.state));
-  const int off = robot.floating_base ? 6 : 0;
-  if (robot.floating_base) {
-    const Eigen::Vector3d r = p_WBo - toEigen(w.sb->bodies[0].getBodyOriginLocation(w.state));
-    J->block<3, 3>(0, 0).setIdentity();
-    // v = v_base + w x r = v_base - r x w
-    (*J)(3, 1) = r.z();
-    (*J)(3, 2) = -r.y();
-    (*J)(4, 0) = -r.z();
-    (*J)(4, 2) = r.x();
-    (*J)(5, 0) = r.y();
-    (*J)(5, 1) = -r.x();
-    J->block<3, 3>(3, 3).setIdentity();
-  }
-  for (int b = body; robot.bodies[b].parent_joint >= 0;) {
-    const Joint& j = robot.joints[robot.bodies[b].parent_joint];
-    const SimTK::Transform& X_WP = w.sb->bodies[j.parent_body].getBodyTransform(w.state);
-    const Eigen::Vector3d a_W =
-        toEigen(X_WP.R() * toSim(Eigen::Vector3d(j.X_PJ.linear() * j.axis_J)));
-    const Eigen::Vector3d p_WJ = toEigen(X_WP * toSim(Eigen::Vector3d(j.X_PJ.translation())));
-    const double s = j.isMimic() ? j.mimic.multiplier : 1.0;
-    const int c = off + (j.isMimic() ? robot.joints[j.mimic.master].coordinate : j.coordinate);
-    if (j.type == JointType::kPrismatic) {
-      J->block<3, 1>(3, c) += s * a_W;
-    } else {
-      J->block<3, 1>(0, c) += s * a_W;
-      J->block<3, 1>(3, c) += s * a_W.cross(p_WBo - p_WJ);
-    }
-    b = j.parent_body;
-  }
+  const auto parentPose = [&](int k) -> const SimTK::Transform& {
+    return w.sb->bodies[robot.joints[k].parent_body].getBodyTransform(w.state);
+  };
+  detail::fillBodyJacobian(
+      robot, body, toEigen(w.sb->bodies[body].getBodyOriginLocation(w.state)),
+      toEigen(w.sb->bodies[0].getBodyOriginLocation(w.state)),
+      [&](int k) {
+        const Joint& j = robot.joints[k];
+        return Eigen::Vector3d(toEigen(parentPose(k).R()) * j.X_PJ.linear() * j.axis_J);
+      },
+      [&](int k) {
+        return Eigen::Vector3d(
+            toEigen(parentPose(k) * toSim(Eigen::Vector3d(robot.joints[k].X_PJ.translation()))));
+      },
+      J);
 }
 
 double weight(const Multibody& model) { return model.robot().totalMass() * model.gravity(); }

@@ -1,5 +1,7 @@
 #include "observer_dynamics.h"
 
+#include "body_jacobian.h"
+
 namespace proprio::detail {
 
 TreeDynamics::TreeDynamics(const RobotModel& robot, double gravity)
@@ -105,32 +107,9 @@ void TreeDynamics::residual(const Eigen::VectorXd& nu_dot, const Eigen::VectorXd
 }
 
 void TreeDynamics::jacobian(int body, Eigen::Matrix<double, 6, Eigen::Dynamic>* J) const {
-  J->setZero();
-  const Eigen::Vector3d p_WBo = X_[body].translation();
-  if (robot_.floating_base) {
-    const Eigen::Vector3d r = p_WBo - X_[0].translation();
-    J->block<3, 3>(0, 0).setIdentity();
-    (*J)(3, 1) = r.z();
-    (*J)(3, 2) = -r.y();
-    (*J)(4, 0) = -r.z();
-    (*J)(4, 2) = r.x();
-    (*J)(5, 0) = r.y();
-    (*J)(5, 1) = -r.x();
-    J->block<3, 3>(3, 3).setIdentity();
-  }
-  for (int b = body; robot_.bodies[b].parent_joint >= 0;) {
-    const int k = robot_.bodies[b].parent_joint;
-    const Joint& j = robot_.joints[k];
-    const double s = j.isMimic() ? j.mimic.multiplier : 1.0;
-    const int c = off_ + (j.isMimic() ? robot_.joints[j.mimic.master].coordinate : j.coordinate);
-    if (j.type == JointType::kPrismatic) {
-      J->block<3, 1>(3, c) += s * axis_W_[k];
-    } else {
-      J->block<3, 1>(0, c) += s * axis_W_[k];
-      J->block<3, 1>(3, c) += s * axis_W_[k].cross(p_WBo - p_WJ_[k]);
-    }
-    b = j.parent_body;
-  }
+  fillBodyJacobian(
+      robot_, body, X_[body].translation(), X_[0].translation(),
+      [this](int k) { return axis_W_[k]; }, [this](int k) { return p_WJ_[k]; }, J);
 }
 
 }  // namespace proprio::detail
