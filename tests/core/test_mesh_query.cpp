@@ -6,24 +6,14 @@
 #include <cmath>
 #include <random>
 
+#include "proprio/core/mesh_loader.h"
 #include "proprio/core/mesh_query.h"
 
 namespace proprio {
 namespace {
 
 // Axis-aligned cube [-h, h]^3, two counter-clockwise (outward) triangles per face.
-TriangleMesh cube(double h) {
-  TriangleMesh m;
-  for (int i = 0; i < 8; ++i)
-    m.vertices.emplace_back((i & 1) ? h : -h, (i & 2) ? h : -h, (i & 4) ? h : -h);
-  const int quads[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4},
-                           {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
-  for (const auto& q : quads) {
-    m.triangles.emplace_back(q[0], q[1], q[2]);
-    m.triangles.emplace_back(q[0], q[2], q[3]);
-  }
-  return m;
-}
+TriangleMesh cube(double h) { return boxMesh(Eigen::Vector3d::Constant(2.0 * h)); }
 
 // UV sphere of radius r (vertices on the sphere), outward triangles.
 TriangleMesh sphere(double r, int rings, int segments) {
