@@ -42,6 +42,8 @@ void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
 namespace proprio {
 namespace {
 
+using test::surfacePoint;
+
 constexpr double kG = 9.81;
 
 const RobotModel& ownRobot() {
@@ -159,33 +161,6 @@ RobotState posture(const RobotModel& robot) {
   x.X_WB.linear() = Eigen::AngleAxisd(0.05, Eigen::Vector3d(0.3, 1, 0).normalized()).matrix();
   x.X_WB.translation() = Eigen::Vector3d(0.1, -0.05, 0.75);
   return x;
-}
-
-// The centroid of the link's triangle nearest to a target point (given as fractions of the
-// mesh's bounding box half-extents about its centre) among those whose outward normal is roughly
-// along dir_B, and that normal.
-void surfacePoint(const RobotModel& robot, int body, const Eigen::Vector3d& dir_B,
-                  const Eigen::Vector3d& frac, Eigen::Vector3d* p, Eigen::Vector3d* n) {
-  const TriangleMesh& m = robot.bodies[body].mesh_B;
-  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e9), hi = -lo;
-  for (const auto& v : m.vertices) {
-    lo = lo.cwiseMin(v);
-    hi = hi.cwiseMax(v);
-  }
-  const Eigen::Vector3d target = 0.5 * (lo + hi) + frac.cwiseProduct(0.5 * (hi - lo));
-  double best = 1e9;
-  for (const auto& t : m.triangles) {
-    const Eigen::Vector3d a = m.vertices[t[0]], b = m.vertices[t[1]], c = m.vertices[t[2]];
-    const Eigen::Vector3d nn = (b - a).cross(c - a).normalized();
-    const Eigen::Vector3d ctr = (a + b + c) / 3.0;
-    if (nn.dot(dir_B.normalized()) < 0.8) continue;
-    if ((ctr - target).norm() < best) {
-      best = (ctr - target).norm();
-      *p = ctr;
-      *n = nn;
-    }
-  }
-  ASSERT_LT(best, 1e9) << "no triangle faces " << dir_B.transpose();
 }
 
 // A force of `normal` N along the outward normal n_W (negative: pushing) plus `side` N along the

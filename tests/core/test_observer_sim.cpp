@@ -39,25 +39,8 @@ ExternalForce contactOn(const RobotModel& robot, const std::string& link,
                         const Eigen::Vector3d& dir_L, const Eigen::Vector3d& frac, double normal,
                         double side) {
   const int body = robot.bodyIndex(link);
-  const TriangleMesh& m = robot.bodies[body].mesh_B;
-  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e9), hi = -lo;
-  for (const auto& v : m.vertices) {
-    lo = lo.cwiseMin(v);
-    hi = hi.cwiseMax(v);
-  }
-  const Eigen::Vector3d target = 0.5 * (lo + hi) + frac.cwiseProduct(0.5 * (hi - lo));
-  double best = 1e9;
   Eigen::Vector3d p = Eigen::Vector3d::Zero(), n = Eigen::Vector3d::UnitZ();
-  for (const auto& t : m.triangles) {
-    const Eigen::Vector3d a = m.vertices[t[0]], b = m.vertices[t[1]], c = m.vertices[t[2]];
-    const Eigen::Vector3d nn = (b - a).cross(c - a).normalized();
-    const Eigen::Vector3d ctr = (a + b + c) / 3.0;
-    if (nn.dot(dir_L.normalized()) < 0.8 || (ctr - target).norm() >= best) continue;
-    best = (ctr - target).norm();
-    p = ctr;
-    n = nn;
-  }
-  EXPECT_LT(best, 1e9) << link << ": no triangle faces " << dir_L.transpose();
+  test::surfacePoint(robot, body, dir_L, frac, &p, &n);
   Eigen::Vector3d t = n.unitOrthogonal();
   const int k = robot.bodies[body].parent_joint;
   if (k >= 0) {

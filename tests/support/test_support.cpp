@@ -1,5 +1,6 @@
 #include "support/test_support.h"
 
+#include <gtest/gtest.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -25,6 +26,30 @@ std::string makeTempDir(const std::string& prefix) {
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
   return dir.string();
+}
+
+void surfacePoint(const RobotModel& robot, int body, const Eigen::Vector3d& dir_B,
+                  const Eigen::Vector3d& frac, Eigen::Vector3d* p, Eigen::Vector3d* n) {
+  const TriangleMesh& m = robot.bodies[body].mesh_B;
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(1e9), hi = -lo;
+  for (const auto& v : m.vertices) {
+    lo = lo.cwiseMin(v);
+    hi = hi.cwiseMax(v);
+  }
+  const Eigen::Vector3d target = 0.5 * (lo + hi) + frac.cwiseProduct(0.5 * (hi - lo));
+  double best = 1e9;
+  for (const auto& t : m.triangles) {
+    const Eigen::Vector3d a = m.vertices[t[0]], b = m.vertices[t[1]], c = m.vertices[t[2]];
+    const Eigen::Vector3d nn = (b - a).cross(c - a).normalized();
+    const Eigen::Vector3d ctr = (a + b + c) / 3.0;
+    if (nn.dot(dir_B.normalized()) < 0.8) continue;
+    if ((ctr - target).norm() < best) {
+      best = (ctr - target).norm();
+      *p = ctr;
+      *n = nn;
+    }
+  }
+  ASSERT_LT(best, 1e9) << "no triangle faces " << dir_B.transpose();
 }
 
 std::string readFile(const std::string& path) {

@@ -1,7 +1,10 @@
 #pragma once
 // Shared helpers for the tests: where the robots live, loading them once, temporary folders.
 
+#include <Eigen/Core>
 #include <string>
+
+#include "proprio/core/robot_model.h"
 
 namespace proprio::test {
 
@@ -12,6 +15,12 @@ std::string jvrcUrdf();
 std::string jvrcPackageDir();
 /// A fresh empty folder under the system temp dir, unique per call.
 std::string makeTempDir(const std::string& prefix);
+/// The centroid of the body's cover triangle nearest to a target point (given as fractions of the
+/// mesh's bounding-box half-extents about its centre) among those whose outward normal is roughly
+/// along dir_B, and that normal, in the body frame. A fatal test failure when no triangle faces
+/// dir_B.
+void surfacePoint(const RobotModel& robot, int body, const Eigen::Vector3d& dir_B,
+                  const Eigen::Vector3d& frac, Eigen::Vector3d* p, Eigen::Vector3d* n);
 /// The whole content of the file at `path` (empty when it cannot be read).
 std::string readFile(const std::string& path);
 /// Writes `text` to `path`.
