@@ -92,6 +92,12 @@ struct Observer::Impl {
 
   Impl(const RobotModel& model, const SensorLayout& layout, const ObserverConfig& config);
   void readSignals(const SensorFrame& frame);
+  /// The signals the residual uses: low-passed (delay matching) or as sampled.
+  const Eigen::VectorXd& signals() const {
+    return cfg.residual == ObserverConfig::Residual::kAcceleration && cfg.delay_matching
+               ? bank.value()
+               : u;
+  }
   void computeResidual();
   void odometry();
   void isolate();
@@ -310,9 +316,7 @@ void Observer::Impl::readSignals(const SensorFrame& frame) {
     bank.reset(u);
   else
     bank.update(u);
-  const bool filtered =
-      cfg.residual == ObserverConfig::Residual::kAcceleration && cfg.delay_matching;
-  const Eigen::VectorXd& y = filtered ? bank.value() : u;
+  const Eigen::VectorXd& y = signals();
   q = y.segment(ch_q, dof);
   dq = y.segment(ch_dq, dof);
   tau = y.segment(ch_tau, dof);
@@ -320,9 +324,7 @@ void Observer::Impl::readSignals(const SensorFrame& frame) {
 }
 
 void Observer::Impl::computeResidual() {
-  const bool filtered =
-      cfg.residual == ObserverConfig::Residual::kAcceleration && cfg.delay_matching;
-  const Eigen::VectorXd& y = filtered ? bank.value() : u;
+  const Eigen::VectorXd& y = signals();
   const Eigen::Quaterniond q_WI(y[ch_quat + 3], y[ch_quat], y[ch_quat + 1], y[ch_quat + 2]);
   R_WB = q_WI.normalized().toRotationMatrix() * X_BI.linear().transpose();
   const Eigen::Vector3d omega = y.segment<3>(ch_omega);
