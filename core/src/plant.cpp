@@ -194,11 +194,15 @@ struct Plant::Impl {
 
   double plantTime(const SimTK::State& s) const { return s.getTime() - t_offset; }
 
+  // Hunt-Crossley normal force of the floor on a point at p moving at v (W); <= 0 when the point
+  // is above the floor or leaving it fast enough.
+  double normalForce(const SimTK::Vec3& p, const SimTK::Vec3& v) const {
+    return p[2] < 0.0 ? k_n * (-p[2]) * (1.0 + c_n * (-v[2])) : 0.0;
+  }
+
   // Floor force on one point (W), given its location and velocity in W.
   SimTK::Vec3 pointForce(const FootPoint& fp, const SimTK::Vec3& p, const SimTK::Vec3& v) const {
-    const double depth = -p[2];
-    if (depth <= 0.0) return SimTK::Vec3(0);
-    const double fn = k_n * depth * (1.0 + c_n * (-v[2]));
+    const double fn = normalForce(p, v);
     if (fn <= 0.0) return SimTK::Vec3(0);
     SimTK::Vec2 ft(-(k_t * (p[0] - fp.anchor_W[0]) + d_t * v[0]),
                    -(k_t * (p[1] - fp.anchor_W[1]) + d_t * v[1]));
@@ -273,7 +277,7 @@ struct Plant::Impl {
           const SimTK::Vec3 p = mb.findStationLocationInGround(s, fp.p_B);
           const SimTK::Vec2 pxy(p[0], p[1]);
           const SimTK::Vec3 v = mb.findStationVelocityInGround(s, fp.p_B);
-          const double fn = p[2] < 0.0 ? k_n * (-p[2]) * (1.0 + c_n * (-v[2])) : 0.0;
+          const double fn = normalForce(p, v);
           if (fn <= 0.0) {
             if (fp.slipping) changed = true;
             fp.anchor_W = pxy;
