@@ -11,7 +11,7 @@ target_compile_options(proprio_core PRIVATE ${PROPRIO_WARNINGS})
 target_link_libraries(proprio_core
   PUBLIC Eigen3::Eigen
   PRIVATE ${Simbody_LIBRARIES} fcl assimp::assimp ${urdfdom_LIBRARIES} Qhull::qhullcpp
-          Qhull::qhull_r tinyxml yaml-cpp nlohmann_json::nlohmann_json Threads::Threads)
+          Qhull::qhull_r tinyxml nlohmann_json::nlohmann_json Threads::Threads)
 install(TARGETS proprio_core EXPORT proprioTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})

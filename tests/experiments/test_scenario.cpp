@@ -4,7 +4,7 @@
 
 #include <string>
 
-#include "proprio/core/scenario.h"
+#include "proprio/experiments/scenario.h"
 #include "proprio/core/urdf_loader.h"
 #include "support/test_support.h"
 

@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "proprio/core/observer.h"
-#include "proprio/core/scenario.h"
+#include "proprio/experiments/scenario.h"
 #include "proprio/experiments/metrics.h"
 
 namespace proprio {

@@ -1,4 +1,4 @@
-#include "proprio/core/scenario.h"
+#include "proprio/experiments/scenario.h"
 
 #include <yaml-cpp/yaml.h>
 
