@@ -1,0 +1,105 @@
+#pragma once
+/// @file
+/// The multi-contact estimator (method.md section 6): per sample it takes the single-contact
+/// observer's residual tau_delta (computed once, by core's Observer), finds the branches of the
+/// kinematic tree that carry excess torque, and distributes the residual over one point contact per
+/// branch leaf (plus the root body when the base rows are left unexplained) by solving the
+/// distribution problem (problem.h) with a pluggable Solver (solver.h). Contacts are tracked across
+/// samples with stable ids.
+///
+/// Per-sample path: no heap allocation after construction outside the solver library itself
+/// (tested as the observer is).
+
+#include <Eigen/Core>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "proprio/core/estimate.h"
+#include "proprio/core/observer.h"
+#include "proprio/multicontact/solver.h"
+
+namespace proprio::mc {
+
+/// What the estimator does and how. Every field has a usable default.
+struct MultiContactConfig {
+  /// At most this many simultaneous contacts (candidates are capped to it).
+  int max_contacts = 4;
+  /// Unilateral constraint on every contact force: push (f . n <= 0, the environment pushes on
+  /// the robot), pull (f . n >= 0), or none.
+  enum class Direction { kPush, kPull, kEither } direction = Direction::kPush;
+  /// Keep every force inside the friction cone ||f_t|| <= mu |f . n|.
+  bool friction_cone = false;
+  double mu = 0.7;
+  /// Regularization rho of the objective (method.md section 6), relative to the row weights.
+  double regularization = 1e-6;
+  /// Relative singular-value tolerance of the identifiability rank test.
+  double rank_tolerance = 1e-3;
+  /// Solver options (iterations, tolerance, time budget and solver-specific ones).
+  SolverOptions solver;
+};
+
+/// One estimated contact.
+struct ContactEstimate {
+  int id = -1;    ///< stable across samples while the contact lasts
+  int body = -1;  ///< index into RobotModel::bodies
+  Eigen::Vector3d f_W = Eigen::Vector3d::Zero();   ///< force on the robot, in W
+  Eigen::Vector3d p_WC = Eigen::Vector3d::Zero();  ///< contact point, in W
+  Eigen::Vector3d p_BC = Eigen::Vector3d::Zero();  ///< contact point, in the body frame
+  bool point_on_mesh = false;  ///< p_BC lies on the body's mesh (within 1 mm)
+  /// Its 5 unknowns' columns are independent of the others' in the stacked problem. When false,
+  /// f_W is the summed force of the contacts it cannot be told apart from and no point is claimed.
+  bool identifiable = true;
+};
+
+enum class MultiStatus {
+  kNoContact,        ///< ||f|| below the detection threshold
+  kSolved,           ///< the solver converged
+  kFallback,         ///< the solver failed (not converged, time budget, NaN): the linear guess
+  kNotIdentifiable,  ///< solved, but at least one contact is not identifiable
+  kInputRejected,    ///< the observer's estimate of this sample is not a valid residual
+};
+const char* toString(MultiStatus status);
+
+/// The estimator's answer for one sample.
+struct MultiEstimate {
+  double t = 0.0;
+  MultiStatus status = MultiStatus::kNoContact;
+  bool detected = false;
+  int count = 0;                          ///< contacts[0..count) are valid
+  std::vector<ContactEstimate> contacts;  ///< capacity max_contacts, size count
+  double leftover_norm = 0.0;             ///< ||W (tau_delta - sum J^T f)||
+  SolveStatus solver_status = SolveStatus::kNotRun;
+  int iterations = 0;
+  double solve_seconds = 0.0;
+  double update_seconds = 0.0;
+};
+
+class MultiContactEstimator {
+ public:
+  /// Builds the per-body surface representations and every per-sample buffer.
+  /// @param observer the observer whose residual and kinematics each update() reads; it must
+  ///   outlive the estimator.
+  /// @throws std::invalid_argument naming the value for a bad configuration or a null solver.
+  MultiContactEstimator(const Observer& observer, const MultiContactConfig& config,
+                        std::unique_ptr<Solver> solver);
+  ~MultiContactEstimator();
+  MultiContactEstimator(const MultiContactEstimator&) = delete;
+  MultiContactEstimator& operator=(const MultiContactEstimator&) = delete;
+
+  /// Processes the sample the observer has just processed (call right after
+  /// observer.update(frame), with its result). No heap allocation outside the solver library.
+  const MultiEstimate& update(const Estimate& single);
+
+  /// Forgets the tracked contacts (ids restart).
+  void reset();
+
+  const MultiContactConfig& config() const;
+  const Solver& solver() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace proprio::mc

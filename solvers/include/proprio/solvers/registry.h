@@ -1,0 +1,26 @@
+#pragma once
+/// @file
+/// Solvers by name. The built-in ones ("ipopt", "ceres") are registered by the proprio::solvers
+/// library; a researcher's solver registers with one call (see notebooks_cpp/03_adding_a_solver.cpp)
+/// and is then selectable from a scenario (`multicontact.solver: NAME`).
+
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "proprio/multicontact/solver.h"
+
+namespace proprio::solvers {
+
+using SolverFactory = std::function<std::unique_ptr<mc::Solver>()>;
+
+/// Registers a solver under `name`. @throws std::invalid_argument when the name is taken or empty.
+void registerSolver(const std::string& name, SolverFactory factory);
+/// Every registered name, sorted.
+std::vector<std::string> registeredSolvers();
+/// A new solver. @throws std::invalid_argument naming the unknown solver and listing the
+///   registered ones.
+std::unique_ptr<mc::Solver> makeSolver(const std::string& name);
+
+}  // namespace proprio::solvers
