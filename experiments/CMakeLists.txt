@@ -8,7 +8,7 @@ target_include_directories(proprio_experiments
          $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_compile_options(proprio_experiments PRIVATE ${PROPRIO_WARNINGS})
 target_compile_definitions(proprio_experiments PRIVATE PROPRIO_MODELS_DIR="${PROPRIO_MODELS_DIR}")
-target_link_libraries(proprio_experiments PUBLIC proprio::core
+target_link_libraries(proprio_experiments PUBLIC proprio::core proprio::multicontact proprio::solvers
   PRIVATE yaml-cpp nlohmann_json::nlohmann_json)
 
 add_executable(proprio cli/main.cpp)

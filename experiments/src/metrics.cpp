@@ -224,6 +224,172 @@ Metrics computeMetrics(const RobotModel& robot, const std::vector<Estimate>& est
   return m;
 }
 
+std::vector<std::vector<ContactMatch>> matchContacts(
+    const std::vector<mc::MultiEstimate>& estimates, const std::vector<TruthFrame>& truth,
+    int num_contacts, double threshold) {
+  std::vector<std::vector<ContactMatch>> match(estimates.size(),
+                                               std::vector<ContactMatch>(num_contacts));
+  for (size_t k = 0; k < estimates.size() && k < truth.size(); ++k) {
+    const mc::MultiEstimate& e = estimates[k];
+    std::vector<const ContactTruth*> active;
+    for (const auto& c : truth[k].contacts)
+      if (c.contact >= 0 && c.contact < num_contacts && c.f_W.norm() > threshold)
+        active.push_back(&c);
+    // The strongest first, so that a weak contact cannot take a strong one's estimate.
+    std::sort(active.begin(), active.end(), [](const ContactTruth* a, const ContactTruth* b) {
+      return a->f_W.norm() > b->f_W.norm();
+    });
+    std::vector<bool> taken(e.contacts.size(), false);
+    for (bool on_link : {true, false}) {
+      for (const ContactTruth* c : active) {
+        ContactMatch& m = match[k][c->contact];
+        if (m.index >= 0) continue;
+        double best = std::numeric_limits<double>::infinity();
+        for (size_t i = 0; i < e.contacts.size(); ++i) {
+          if (taken[i] || (on_link && e.contacts[i].body != c->body)) continue;
+          const double d = on_link ? (e.contacts[i].p_BC - c->p_BC).norm()
+                                   : (e.contacts[i].p_WC - c->p_WC).norm();
+          if (d < best) best = d, m.index = static_cast<int>(i);
+        }
+        if (m.index < 0) continue;
+        taken[m.index] = true;
+        m.on_link = on_link;
+      }
+    }
+  }
+  return match;
+}
+
+mc::MultiEstimate asMultiEstimate(const Estimate& single) {
+  mc::MultiEstimate m;
+  m.t = single.t;
+  m.detected = single.detected;
+  m.status = single.detected ? mc::MultiStatus::kSolved : mc::MultiStatus::kNoContact;
+  m.update_seconds = single.update_seconds;
+  if (single.detected && single.body >= 0) {
+    mc::ContactEstimate c;
+    c.id = 0;
+    c.body = single.body;
+    c.f_W = single.f_W;
+    c.point_on_mesh = single.point_found;
+    c.p_WC = single.p_WC;
+    c.p_BC = single.p_BC;
+    m.contacts.push_back(c);
+    m.count = 1;
+  }
+  return m;
+}
+
+MultiMetrics computeMultiMetrics(const RobotModel& robot,
+                                 const std::vector<mc::MultiEstimate>& estimates,
+                                 const std::vector<TruthFrame>& truth,
+                                 const std::vector<std::string>& contact_names, double threshold) {
+  MultiMetrics m;
+  const int n = static_cast<int>(estimates.size());
+  const int nc = static_cast<int>(contact_names.size());
+  m.samples = n;
+  m.threshold = threshold;
+  m.has_truth = !truth.empty();
+  std::vector<double> update, solve, iterations;
+  std::map<std::string, int> statuses;
+  for (const auto& e : estimates) {
+    update.push_back(e.update_seconds);
+    if (e.solver_status != mc::SolveStatus::kNotRun) {
+      solve.push_back(e.solve_seconds);
+      iterations.push_back(e.iterations);
+    }
+    m.detected_samples += e.detected ? 1 : 0;
+    ++statuses[mc::toString(e.status)];
+  }
+  m.update_seconds = computeStat(update);
+  m.solve_seconds = computeStat(solve);
+  m.iterations = computeStat(iterations);
+  m.statuses.assign(statuses.begin(), statuses.end());
+  if (!m.has_truth) {
+    m.count_accuracy = kNaN;
+    return m;
+  }
+
+  // Counts and their changes.
+  std::vector<int> true_count(n, 0), est_count(n, 0);
+  for (int k = 0; k < n; ++k) {
+    for (const auto& c : truth[k].contacts) true_count[k] += c.f_W.norm() > threshold ? 1 : 0;
+    est_count[k] = estimates[k].count;
+  }
+  int equal = 0;
+  for (int k = 0; k < n; ++k) equal += true_count[k] == est_count[k] ? 1 : 0;
+  m.count_accuracy = ratio(equal, n);
+  const int margin = 50;
+  for (int k = 1; k < n; ++k) {
+    if (true_count[k] == true_count[k - 1]) continue;
+    CountChange ch;
+    ch.sample = k;
+    ch.t = estimates[k].t;
+    ch.from = true_count[k - 1];
+    ch.to = true_count[k];
+    int best = margin + 1;
+    for (int j = std::max(1, k - margin); j < std::min(n, k + margin + 1); ++j)
+      if (est_count[j] != est_count[j - 1] && est_count[j] == ch.to &&
+          std::abs(j - k) < std::abs(best))
+        best = j - k;
+    ch.followed = std::abs(best) <= margin;
+    ch.delay_samples = ch.followed ? best : 0;
+    m.count_changes.push_back(ch);
+  }
+
+  // Per true contact.
+  const std::vector<std::vector<ContactMatch>> match =
+      matchContacts(estimates, truth, nc, threshold);
+  struct Acc {
+    int active = 0, samples = 0, matched = 0, found = 0, identifiable = 0;
+    std::vector<double> force, point;
+  };
+  std::vector<Acc> acc(nc);
+  std::vector<int> true_body(nc, -1);
+  for (int k = 0; k < n; ++k) {
+    const mc::MultiEstimate& e = estimates[k];
+    for (const auto& tc : truth[k].contacts) {
+      if (tc.contact < 0 || tc.contact >= nc) continue;
+      true_body[tc.contact] = tc.body;
+      if (!(tc.f_W.norm() > threshold)) continue;
+      Acc& a = acc[tc.contact];
+      ++a.active;
+      if (!e.detected) continue;
+      ++a.samples;
+      const ContactMatch& m = match[k][tc.contact];
+      if (m.index < 0) {
+        a.force.push_back(tc.f_W.norm());
+        continue;
+      }
+      const mc::ContactEstimate& ec = e.contacts[m.index];
+      a.force.push_back((ec.f_W - tc.f_W).norm());
+      if (!m.on_link) continue;
+      ++a.matched;
+      a.identifiable += ec.identifiable ? 1 : 0;
+      if (ec.point_on_mesh) {
+        ++a.found;
+        a.point.push_back((ec.p_BC - tc.p_BC).norm());
+      }
+    }
+  }
+  for (int c = 0; c < nc; ++c) {
+    const Acc& a = acc[c];
+    MultiContactMetrics cm;
+    cm.contact = c;
+    cm.name = contact_names[c];
+    if (true_body[c] >= 0) cm.true_link = robot.bodies[true_body[c]].name;
+    cm.active_samples = a.active;
+    cm.samples = a.samples;
+    cm.link_accuracy = ratio(a.matched, a.samples);
+    cm.force_error = computeStat(a.force);
+    cm.found_rate = ratio(a.found, a.samples);
+    cm.point_error = computeStat(a.point);
+    cm.identifiable_rate = ratio(a.identifiable, a.matched);
+    m.contacts.push_back(cm);
+  }
+  return m;
+}
+
 nlohmann::json jsonNumber(double v) {
   return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
 }
@@ -287,6 +453,45 @@ nlohmann::json toJson(const Metrics& m) {
                         {"force_error_N", toJson(c.force_error)},
                         {"found_rate", jsonNumber(c.found_rate)},
                         {"point_error_m", toJson(c.point_error)}});
+  j["contacts"] = contacts;
+  return j;
+}
+
+nlohmann::json toJson(const MultiMetrics& m) {
+  nlohmann::json j;
+  j["has_truth"] = m.has_truth;
+  j["samples"] = m.samples;
+  j["detected_samples"] = m.detected_samples;
+  j["threshold_N"] = m.threshold;
+  j["update_time_s"] = toJson(m.update_seconds);
+  j["solve_time_s"] = toJson(m.solve_seconds);
+  j["iterations"] = toJson(m.iterations);
+  nlohmann::json statuses = nlohmann::json::object();
+  for (const auto& [name, count] : m.statuses) statuses[name] = count;
+  j["statuses"] = statuses;
+  if (!m.has_truth) return j;
+  j["count_accuracy"] = jsonNumber(m.count_accuracy);
+  nlohmann::json changes = nlohmann::json::array();
+  for (const auto& c : m.count_changes) {
+    nlohmann::json o{{"sample", c.sample}, {"t", c.t},
+                     {"from", c.from},     {"to", c.to},
+                     {"followed", c.followed}};
+    if (c.followed) o["delay_samples"] = c.delay_samples;
+    changes.push_back(o);
+  }
+  j["count_changes"] = changes;
+  nlohmann::json contacts = nlohmann::json::array();
+  for (const auto& c : m.contacts)
+    contacts.push_back({{"contact", c.contact},
+                        {"name", c.name},
+                        {"true_link", c.true_link},
+                        {"active_samples", c.active_samples},
+                        {"samples", c.samples},
+                        {"link_accuracy", jsonNumber(c.link_accuracy)},
+                        {"force_error_N", toJson(c.force_error)},
+                        {"found_rate", jsonNumber(c.found_rate)},
+                        {"point_error_m", toJson(c.point_error)},
+                        {"identifiable_rate", jsonNumber(c.identifiable_rate)}});
   j["contacts"] = contacts;
   return j;
 }

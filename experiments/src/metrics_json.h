@@ -12,5 +12,6 @@ namespace proprio {
 nlohmann::json jsonNumber(double v);
 nlohmann::json toJson(const Stat& stat);
 nlohmann::json toJson(const Metrics& metrics);
+nlohmann::json toJson(const MultiMetrics& metrics);
 
 }  // namespace proprio

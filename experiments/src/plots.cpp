@@ -115,7 +115,7 @@ void series(std::string* svg, const Panel& p, const std::vector<double>& t,
 }
 
 /// Runs of equal body index as lane rectangles.
-void lane(std::string* svg, const Panel& p, const std::vector<double>& t,
+void laneRects(std::string* svg, const Panel& p, const std::vector<double>& t,
           const std::vector<int>& body, const std::map<int, int>& row_of, double row_h,
           double inset, const std::string& fill) {
   const size_t n = t.size();
@@ -234,14 +234,97 @@ std::string forcePlotSvg(const RobotModel& robot, const ForcePlotData& d) {
   for (size_t r = 0; r < rows.size(); ++r)
     svg += "<text x='" + fmt(p3.x0 - 6) + "' y='" + fmt(p3.y0 + (r + 0.5) * row_h + 4) +
            "' text-anchor='end'>" + escape(robot.bodies[rows[r]].name) + "</text>\n";
-  if (truth) lane(&svg, p3, d.t, d.body_true, row_of, row_h, 1.0, "#b7e4b7");
-  lane(&svg, p3, d.t, d.body_est, row_of, row_h, 7.0, "#1f4e9c");
+  if (truth) laneRects(&svg, p3, d.t, d.body_true, row_of, row_h, 1.0, "#b7e4b7");
+  laneRects(&svg, p3, d.t, d.body_est, row_of, row_h, 7.0, "#1f4e9c");
   for (double t : niceTicks(t0, t1, 10))
     svg += "<text x='" + fmt(p3.X(t)) + "' y='" + fmt(p3.y0 + p3.h + 16) +
            "' text-anchor='middle'>" + label(t) + "</text>\n";
   svg += "<text x='" + fmt(p3.x0 + p3.w / 2) + "' y='" + fmt(p3.y0 + p3.h + 36) +
          "' text-anchor='middle'>t (s); link lane: isolated (dark)" +
          std::string(truth ? " over true (pale)" : "") + "</text>\n";
+  svg += "</svg>\n";
+  return svg;
+}
+
+std::string multiForcePlotSvg(const RobotModel& robot, const MultiForcePlotData& d) {
+  const size_t n = d.t.size();
+  const bool truth = !d.count_true.empty();
+  const double W = 1000, left = 170, right = 20, pw = W - left - right;
+  const double t0 = n ? d.t.front() : 0.0, t1 = n > 1 ? d.t.back() : t0 + 1.0;
+  int cmax = 1;
+  for (int c : d.count_est) cmax = std::max(cmax, c);
+  for (int c : d.count_true) cmax = std::max(cmax, c);
+  const Panel pc{left, 40, pw, 90, t0, t1, 0.0, cmax + 0.5};
+  const double lane_h = 110, strip_h = 16, gap = 44;
+  const double H = pc.y0 + pc.h + gap + d.lanes.size() * (lane_h + strip_h + gap) + 30;
+  std::string svg = "<svg xmlns='http://www.w3.org/2000/svg' width='" + fmt(W) + "' height='" +
+                    fmt(H) + "' font-family='sans-serif' font-size='12'>\n";
+  svg += "<rect width='100%' height='100%' fill='white'/>\n";
+  svg += "<text x='" + fmt(W / 2) + "' y='22' text-anchor='middle' font-size='15'>" +
+         escape(d.title) + "</text>\n";
+  axes(&svg, pc, "contacts", false);
+  auto toDouble = [](const std::vector<int>& v) { return std::vector<double>(v.begin(), v.end()); };
+  if (truth)
+    series(&svg, pc, d.t, toDouble(d.count_true),
+           "stroke='#2ca02c' stroke-width='4' opacity='0.5'");
+  series(&svg, pc, d.t, toDouble(d.count_est), "stroke='#1f4e9c' stroke-width='1.3'");
+  svg += "<text x='" + fmt(pc.x0 + 8) + "' y='" + fmt(pc.y0 + 16) +
+         "'><tspan fill='#1f4e9c'>estimated count</tspan>" +
+         (truth ? "  <tspan fill='#2ca02c'>true count</tspan>" : "") + "</text>\n";
+  double y = pc.y0 + pc.h + gap;
+  for (const ContactLane& lane : d.lanes) {
+    double vmax = d.threshold;
+    for (double v : lane.f_est) vmax = std::max(vmax, v);
+    for (double v : lane.f_true) vmax = std::max(vmax, v);
+    const Panel p{left, y, pw, lane_h, t0, t1, 0.0, std::max(1.0, vmax * 1.1)};
+    axes(&svg, p, "|f| (N)", false);
+    svg += "<text x='" + fmt(p.x0) + "' y='" + fmt(p.y0 - 6) + "'>" + escape(lane.label) +
+           "</text>\n";
+    if (!lane.f_true.empty())
+      series(&svg, p, d.t, lane.f_true, "stroke='#2ca02c' stroke-width='4' opacity='0.5'");
+    series(&svg, p, d.t, lane.f_est, "stroke='#1f4e9c' stroke-width='1.3'");
+    svg += "<line x1='" + fmt(p.x0) + "' y1='" + fmt(p.Y(d.threshold)) + "' x2='" +
+           fmt(p.x0 + p.w) + "' y2='" + fmt(p.Y(d.threshold)) +
+           "' stroke='#d62728' stroke-dasharray='6,4'/>\n";
+    // The link strip: one row; every body of the lane gets the row.
+    const Panel ps{left, y + lane_h + 2, pw, strip_h, t0, t1, 0.0, 1.0};
+    svg += "<rect x='" + fmt(ps.x0) + "' y='" + fmt(ps.y0) + "' width='" + fmt(ps.w) +
+           "' height='" + fmt(ps.h) + "' fill='none' stroke='#444'/>\n";
+    std::map<int, int> row_of;
+    std::vector<int> right_est(n, -1), wrong_est(n, -1);
+    for (size_t k = 0; k < n; ++k) {
+      const int b = lane.body_est[k];
+      if (b < 0) continue;
+      row_of[b] = 0;
+      const bool right_link = lane.body_true.empty() || b == lane.body_true[k];
+      (right_link ? right_est : wrong_est)[k] = b;
+    }
+    for (int b : lane.body_true)
+      if (b >= 0) row_of[b] = 0;
+    if (!lane.body_true.empty()) laneRects(&svg, ps, d.t, lane.body_true, row_of, strip_h, 0.0,
+                                         "#d9efd9");
+    laneRects(&svg, ps, d.t, right_est, row_of, strip_h, 4.0, "#2ca02c");
+    laneRects(&svg, ps, d.t, wrong_est, row_of, strip_h, 4.0, "#ff7f0e");
+    std::string links;
+    std::map<int, int> seen;
+    for (int b : lane.body_est)
+      if (b >= 0) ++seen[b];
+    for (const auto& [b, count] : seen)
+      links += (links.empty() ? "" : ", ") + robot.bodies[b].name + " " +
+               label(std::round(1000.0 * count / std::max<size_t>(1, n)) / 10.0) + "%";
+    svg += "<text x='" + fmt(ps.x0 - 6) + "' y='" + fmt(ps.y0 + 12) +
+           "' text-anchor='end'>link</text><text x='" + fmt(ps.x0) + "' y='" +
+           fmt(ps.y0 + ps.h + 14) + "' fill='#555'>estimated on (share of all samples): " +
+           escape(links.empty() ? "-" : links) + "</text>\n";
+    y += lane_h + strip_h + gap;
+  }
+  for (double t : niceTicks(t0, t1, 10))
+    svg += "<text x='" + fmt(pc.X(t)) + "' y='" + fmt(H - 14) + "' text-anchor='middle'>" +
+           label(t) + "</text>\n";
+  svg += "<text x='" + fmt(W - right) + "' y='" + fmt(H - 2) +
+         "' text-anchor='end'>t (s); force: estimated (blue)" +
+         std::string(truth ? " over true (pale green)" : "") +
+         "; link strip: on the true link (green), on another (orange)</text>\n";
   svg += "</svg>\n";
   return svg;
 }

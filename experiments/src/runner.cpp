@@ -18,6 +18,7 @@
 #include "proprio/core/urdf_loader.h"
 #include "proprio/experiments/csv.h"
 #include "proprio/experiments/plots.h"
+#include "proprio/solvers/registry.h"
 
 namespace proprio {
 
@@ -29,6 +30,8 @@ const char* kEstimatesHeader =
     "t,detected,fx,fy,fz,link,point_found,px,py,pz,lx,ly,lz,status,line_determined,point_method,"
     "miss_distance\n";
 const char* kTruthHeader = "t,contact,link,fx,fy,fz,lx,ly,lz,px,py,pz\n";
+const char* kMultiHeader =
+    "t,contact_id,detected,count,link,fx,fy,fz,point_found,px,py,pz,lx,ly,lz,identifiable,status\n";
 
 void appendVector(std::string* line, const Eigen::Vector3d& v) {
   for (int i = 0; i < 3; ++i) {
@@ -59,6 +62,62 @@ std::string estimateLine(const RobotModel& robot, const Estimate& e) {
   if (e.line_determined && !e.point_found) appendNumber(&line, e.miss_distance);
   line += '\n';
   return line;
+}
+
+/// One row per contact, or one row with count 0 (and empty contact fields) when there is none.
+std::string multiLines(const RobotModel& robot, const mc::MultiEstimate& e) {
+  std::string lines;
+  auto head = [&](int id) {
+    appendNumber(&lines, e.t);
+    lines += ',';
+    if (id >= 0) lines += std::to_string(id);
+    lines += e.detected ? ",1," : ",0,";
+    lines += std::to_string(e.count);
+    lines += ',';
+  };
+  for (int i = 0; i < e.count; ++i) {
+    const mc::ContactEstimate& c = e.contacts[i];
+    head(c.id);
+    if (c.body >= 0) lines += robot.bodies[c.body].name;
+    appendVector(&lines, c.f_W);
+    lines += c.point_on_mesh ? ",1" : ",0";
+    if (c.point_on_mesh) {
+      appendVector(&lines, c.p_WC);
+      appendVector(&lines, c.p_BC);
+    } else {
+      lines += ",,,,,,";
+    }
+    lines += c.identifiable ? ",1," : ",0,";
+    lines += mc::toString(e.status);
+    lines += '\n';
+  }
+  if (e.count == 0) {
+    head(-1);
+    lines += ",,,,,,,,,,,,,";
+    lines += mc::toString(e.status);
+    lines += '\n';
+  }
+  return lines;
+}
+
+const char* name(mc::MultiContactConfig::Direction d) {
+  return d == mc::MultiContactConfig::Direction::kPull     ? "pull"
+         : d == mc::MultiContactConfig::Direction::kEither ? "either"
+                                                           : "push";
+}
+
+nlohmann::json multiConfigJson(const std::string& solver, const mc::MultiContactConfig& c) {
+  return {{"solver", solver},
+          {"max_contacts", c.max_contacts},
+          {"direction", name(c.direction)},
+          {"friction_cone", c.friction_cone},
+          {"mu", c.mu},
+          {"regularization", c.regularization},
+          {"rank_tolerance", c.rank_tolerance},
+          {"max_iterations", c.solver.max_iterations},
+          {"tolerance", c.solver.tolerance},
+          {"time_budget_ms", c.solver.time_budget_ms},
+          {"solver_options", c.solver.extra}};
 }
 
 std::ofstream openOutput(const fs::path& path) {
@@ -154,12 +213,39 @@ struct Variant {
   std::vector<Eigen::Isometry3d> X_WB;  // the observer's base pose per sample
 };
 
+/// Which estimators a session runs; the multi-contact one reads the first variant's observer.
+struct Estimators {
+  bool single = true;
+  bool multi = false;
+  std::string solver;
+  mc::MultiContactConfig config;
+};
+
+Estimators estimatorsOf(const Scenario& sc) {
+  Estimators e;
+  e.single = sc.estimators.single;
+  e.multi = sc.estimators.multi;
+  e.solver = sc.multicontact.solver;
+  e.config = toMultiContactConfig(sc);
+  return e;
+}
+
+/// The multi-contact estimator during a run.
+struct MultiRun {
+  std::string solver;
+  mc::MultiContactConfig config;
+  std::unique_ptr<mc::MultiContactEstimator> estimator;
+  std::ofstream csv;
+  std::vector<mc::MultiEstimate> estimates;
+};
+
 /// The observers and outputs shared by run and replay.
 class Session {
  public:
   Session(const RobotModel& robot, const RobotModel& observer_model, const SensorLayout& layout,
-          const std::vector<ScenarioVariant>& variants, double rate, const RunOptions& options)
-      : robot_(robot), options_(options), rate_(rate) {
+          const std::vector<ScenarioVariant>& variants, double rate, const RunOptions& options,
+          const Estimators& estimators = {})
+      : robot_(robot), options_(options), rate_(rate), single_(estimators.single) {
     for (const auto& v : variants) {
       auto var = std::make_unique<Variant>();
       var->name = v.name;
@@ -168,15 +254,27 @@ class Session {
       var->file = v.name.empty() ? "estimates.csv" : "estimates_" + v.name + ".csv";
       variants_.push_back(std::move(var));
     }
+    if (estimators.multi) {
+      multi_ = std::make_unique<MultiRun>();
+      multi_->solver = estimators.solver;
+      multi_->config = estimators.config;
+      multi_->estimator = std::make_unique<mc::MultiContactEstimator>(
+          *variants_.front()->observer, estimators.config, solvers::makeSolver(estimators.solver));
+    }
   }
 
   /// Creates the folder and opens the per-sample outputs (after all set-up succeeded).
   void open(bool with_truth) {
     if (options_.out_dir.empty()) throw std::invalid_argument("no output folder given (--out)");
     fs::create_directories(options_.out_dir);
-    for (auto& v : variants_) {
-      v->csv = openOutput(dir() / v->file);
-      v->csv << kEstimatesHeader;
+    if (single_)
+      for (auto& v : variants_) {
+        v->csv = openOutput(dir() / v->file);
+        v->csv << kEstimatesHeader;
+      }
+    if (multi_) {
+      multi_->csv = openOutput(dir() / kMultiFile);
+      multi_->csv << kMultiHeader;
     }
     if (with_truth) {
       truth_csv_ = openOutput(dir() / "truth.csv");
@@ -191,7 +289,13 @@ class Session {
     const Estimate* first = nullptr;
     for (auto& v : variants_) {
       const Estimate& e = v->observer->update(frame);
-      v->csv << estimateLine(robot_, e);
+      if (single_) v->csv << estimateLine(robot_, e);
+      if (multi_ && v == variants_.front()) {
+        // The same residual, computed once by the observer, goes on to the multi-contact one.
+        const mc::MultiEstimate& m = multi_->estimator->update(e);
+        multi_->csv << multiLines(robot_, m);
+        multi_->estimates.push_back(m);
+      }
       Estimate copy = e;
       copy.residual.resize(0);
       v->estimates.push_back(std::move(copy));
@@ -221,14 +325,20 @@ class Session {
     result.source = source;
     result.rate = rate_;
     result.contact_names = contact_names;
-    for (auto& v : variants_) {
-      v->csv.close();
-      if (!v->csv) throw std::runtime_error("cannot write " + (dir() / v->file).string());
+    if (single_)
+      for (auto& v : variants_) {
+        v->csv.close();
+        if (!v->csv) throw std::runtime_error("cannot write " + (dir() / v->file).string());
+      }
+    if (multi_) {
+      multi_->csv.close();
+      if (!multi_->csv) throw std::runtime_error("cannot write " + (dir() / kMultiFile).string());
     }
     if (truth_csv_.is_open()) {
       truth_csv_.close();
       if (!truth_csv_) throw std::runtime_error("cannot write " + (dir() / "truth.csv").string());
     }
+    result.single = single_;
     nlohmann::json variants_json = nlohmann::json::array();
     for (auto& v : variants_) {
       VariantResult r;
@@ -243,10 +353,10 @@ class Session {
                                {"estimates", r.estimates_file},
                                {"observer", configJson(r.config, r.threshold)},
                                {"metrics", toJson(r.metrics)}});
-      if (options_.plots) writePlots(*v, r.threshold, contact_names);
+      if (options_.plots && single_) writePlots(*v, r.threshold, contact_names);
       result.variants.push_back(std::move(r));
     }
-    if (variants_.size() > 1 || !variants_.front()->name.empty()) {
+    if (single_ && (variants_.size() > 1 || !variants_.front()->name.empty())) {
       // The first variant is also the run's primary output.
       const std::string suffix = "_" + variants_.front()->name;
       fs::copy_file(dir() / variants_.front()->file, dir() / "estimates.csv",
@@ -271,10 +381,32 @@ class Session {
                         {"source", source},
                         {"robot", robot_.name},
                         {"samples", result.samples},
-                        {"rate_Hz", rate_},
-                        {"contacts", contacts},
-                        {"metrics", variants_json.front()["metrics"]},
-                        {"variants", variants_json}};
+                        {"rate_Hz", rate_}};
+    if (single_) {
+      root["contacts"] = contacts;
+      root["metrics"] = variants_json.front()["metrics"];
+      root["variants"] = variants_json;
+    }
+    if (multi_) {
+      MultiResult mr;
+      mr.solver = multi_->solver;
+      mr.estimates_file = kMultiFile;
+      mr.variant = variants_.front()->name;
+      mr.config = multi_->config;
+      const double threshold = variants_.front()->observer->threshold();
+      mr.metrics = computeMultiMetrics(robot_, multi_->estimates, truth_, contact_names, threshold);
+      std::vector<mc::MultiEstimate> single;
+      single.reserve(variants_.front()->estimates.size());
+      for (const auto& e : variants_.front()->estimates) single.push_back(asMultiEstimate(e));
+      mr.single_metrics = computeMultiMetrics(robot_, single, truth_, contact_names, threshold);
+      root["multi"] = {{"estimates", mr.estimates_file},
+                       {"observer_variant", mr.variant},
+                       {"config", multiConfigJson(mr.solver, mr.config)},
+                       {"metrics", toJson(mr.metrics)},
+                       {"single_as_multi", toJson(mr.single_metrics)}};
+      if (options_.plots) writeMultiPlots(threshold, contact_names);
+      result.multi = std::move(mr);
+    }
     writeText(dir() / "metrics.json", root.dump(2) + "\n");
     return result;
   }
@@ -363,9 +495,124 @@ class Session {
     writeText(dir() / ("robot" + suffix + ".svg"), robotPlotSvg(robot_, rd));
   }
 
+  /// force_multi.svg (one lane per true contact, or per tracked id without truth) and
+  /// robot_multi.svg (the middle of the longest run at the largest count).
+  void writeMultiPlots(double threshold, const std::vector<std::string>& names) {
+    const std::vector<mc::MultiEstimate>& est = multi_->estimates;
+    const size_t n = est.size();
+    const bool truth = !truth_.empty();
+    MultiForcePlotData fd;
+    fd.title = "Multi-contact estimate (" + multi_->solver + "), one lane per contact";
+    fd.threshold = threshold;
+    for (const auto& e : est) {
+      fd.t.push_back(e.t);
+      fd.count_est.push_back(e.count);
+    }
+    if (truth) {
+      const int nc = static_cast<int>(names.size());
+      const auto match = matchContacts(est, truth_, nc, threshold);
+      fd.lanes.resize(nc);
+      for (int c = 0; c < nc; ++c) fd.lanes[c].label = names[c];
+      for (size_t k = 0; k < n; ++k) {
+        int count = 0;
+        for (int c = 0; c < nc; ++c) {
+          ContactLane& lane = fd.lanes[c];
+          const ContactMatch& m = match[k][c];
+          lane.f_est.push_back(m.index >= 0 ? est[k].contacts[m.index].f_W.norm() : 0.0);
+          lane.body_est.push_back(m.index >= 0 ? est[k].contacts[m.index].body : -1);
+          double f = 0.0;
+          int body = -1;
+          for (const auto& tc : truth_[k].contacts)
+            if (tc.contact == c) f = tc.f_W.norm(), body = tc.body;
+          lane.f_true.push_back(f);
+          lane.body_true.push_back(f > threshold ? body : -1);
+          count += f > threshold ? 1 : 0;
+        }
+        fd.count_true.push_back(count);
+      }
+      for (int c = 0; c < nc; ++c)
+        if (!fd.lanes[c].body_true.empty()) {
+          for (int b : fd.lanes[c].body_true)
+            if (b >= 0) {
+              fd.lanes[c].label += " (true link " + robot_.bodies[b].name + ")";
+              break;
+            }
+        }
+    } else {
+      // Without truth: a lane per tracked id, the first eight to appear.
+      std::vector<int> ids;
+      for (const auto& e : est)
+        for (int i = 0; i < e.count; ++i)
+          if (std::find(ids.begin(), ids.end(), e.contacts[i].id) == ids.end() && ids.size() < 8)
+            ids.push_back(e.contacts[i].id);
+      for (int id : ids) {
+        ContactLane lane;
+        lane.label = "contact id " + std::to_string(id);
+        for (const auto& e : est) {
+          double f = 0.0;
+          int body = -1;
+          for (int i = 0; i < e.count; ++i)
+            if (e.contacts[i].id == id) f = e.contacts[i].f_W.norm(), body = e.contacts[i].body;
+          lane.f_est.push_back(f);
+          lane.body_est.push_back(body);
+        }
+        fd.lanes.push_back(std::move(lane));
+      }
+    }
+    writeText(dir() / "force_multi.svg", multiForcePlotSvg(robot_, fd));
+
+    // The robot at the middle of the longest run of samples at the largest count.
+    int best_count = 0;
+    for (const auto& e : est) best_count = std::max(best_count, e.count);
+    size_t best_begin = n / 2, best_len = 0;
+    for (size_t k = 0; k < n;) {
+      if (best_count == 0 || est[k].count != best_count) {
+        ++k;
+        continue;
+      }
+      size_t e = k;
+      while (e + 1 < n && est[e + 1].count == best_count) ++e;
+      if (e - k + 1 > best_len) best_len = e - k + 1, best_begin = k;
+      k = e + 1;
+    }
+    RobotPlotData rd;
+    rd.title = "Multi-contact: forces and points at t = " +
+               (n ? formatNumber(est[std::min(n - 1, best_begin + best_len / 2)].t) : "0") + " s";
+    if (n == 0) {
+      rd.q = Eigen::VectorXd::Zero(robot_.dof());
+    } else {
+      const size_t k = std::min(n - 1, best_begin + best_len / 2);
+      rd.q = q_[k];
+      rd.X_WB = variants_.front()->X_WB[k];
+      for (int i = 0; i < est[k].count; ++i) {
+        const mc::ContactEstimate& c = est[k].contacts[i];
+        rd.estimated_bodies.push_back(c.body);
+        if (c.f_W.norm() <= 0.0) continue;
+        PlotLine line;
+        line.p_W = c.p_WC;
+        line.d_W = c.f_W.normalized();
+        line.point_found = c.point_on_mesh;
+        line.p_WC = c.p_WC;
+        rd.lines.push_back(line);
+      }
+      if (truth) {
+        const std::vector<Eigen::Isometry3d> X_BBi = robot_.bodyPosesInRoot(rd.q);
+        for (const auto& tc : truth_[k].contacts) {
+          rd.true_points_W.push_back(rd.X_WB * X_BBi[tc.body] * tc.p_BC);
+          rd.true_bodies.push_back(tc.body);
+        }
+      }
+    }
+    writeText(dir() / "robot_multi.svg", robotPlotSvg(robot_, rd));
+  }
+
+  static constexpr const char* kMultiFile = "estimates_multi.csv";
+
   const RobotModel& robot_;
   RunOptions options_;
   double rate_;
+  bool single_;
+  std::unique_ptr<MultiRun> multi_;
   std::vector<std::unique_ptr<Variant>> variants_;
   std::ofstream truth_csv_;
   std::vector<TruthFrame> truth_;
@@ -392,6 +639,53 @@ std::string fixed(double v, double scale, int digits) {
   return buf;
 }
 
+/// The multi-contact part of the summary: counts, times, then per contact single and multi.
+std::string multiSummary(const RunResult& r) {
+  const MultiResult& mr = *r.multi;
+  const MultiMetrics& m = mr.metrics;
+  std::ostringstream out;
+  char buf[400];
+  int followed = 0, worst = 0;
+  for (const auto& c : m.count_changes) {
+    if (!c.followed) continue;
+    ++followed;
+    if (std::abs(c.delay_samples) > std::abs(worst)) worst = c.delay_samples;
+  }
+  out << "\nmulti-contact (solver " << mr.solver << ", on observer '"
+      << (mr.variant.empty() ? "default" : mr.variant) << "'): " << m.detected_samples
+      << " detected samples";
+  if (m.has_truth)
+    out << ", count right " << pct(m.count_accuracy) << " %, count changes followed " << followed
+        << "/" << m.count_changes.size() << " (worst " << worst << " smp)";
+  out << "\n  solve ms med/99 " << fixed(m.solve_seconds.median, 1e3, 2) << "/"
+      << fixed(m.solve_seconds.p99, 1e3, 2) << ", update ms med/99 "
+      << fixed(m.update_seconds.median, 1e3, 2) << "/" << fixed(m.update_seconds.p99, 1e3, 2)
+      << ", iterations med " << fixed(m.iterations.median, 1, 0) << "; statuses:";
+  for (const auto& [name, count] : m.statuses) out << " " << name << " " << count;
+  out << "\n";
+  if (!m.has_truth || r.contact_names.empty()) return out.str();
+  std::snprintf(buf, sizeof(buf), "\n%-20s %-22s | %-31s | %-31s\n", "contact", "true link",
+                "single: link%  |df|N  found%  dp mm", "multi:  link%  |df|N  found%  dp mm");
+  out << buf;
+  for (size_t c = 0; c < r.contact_names.size(); ++c) {
+    std::string cells[2];
+    const MultiMetrics* both[2] = {&mr.single_metrics, &m};
+    for (int i = 0; i < 2; ++i) {
+      const MultiContactMetrics& cm = both[i]->contacts[c];
+      std::snprintf(buf, sizeof(buf), "%13s %6s %7s %6s", pct(cm.link_accuracy).c_str(),
+                    fixed(cm.force_error.median, 1, 2).c_str(), pct(cm.found_rate).c_str(),
+                    fixed(cm.point_error.median, 1e3, 1).c_str());
+      cells[i] = buf;
+    }
+    std::snprintf(buf, sizeof(buf), "%-20s %-22s | %-31s | %-31s\n", r.contact_names[c].c_str(),
+                  m.contacts[c].true_link.c_str(), cells[0].c_str(), cells[1].c_str());
+    out << buf;
+  }
+  out << "(per contact, over detected samples in which its own force exceeds the threshold; "
+         "medians)\n";
+  return out.str();
+}
+
 }  // namespace
 
 RunResult runScenarioFile(const std::string& scenario_path, const RunOptions& options) {
@@ -414,7 +708,8 @@ RunResult runScenario(Scenario sc, const RunOptions& options) {
           ? perturbModel(robot, sc.simulation.model_error, sc.simulation.seed)
           : robot;
   Plant plant(robot, plant_config);
-  Session session(robot, observer_model, plant.layout(), sc.variants, sc.simulation.rate, options);
+  Session session(robot, observer_model, plant.layout(), sc.variants, sc.simulation.rate, options,
+                  estimatorsOf(sc));
 
   session.open(true);
   std::ofstream sensors_out = openOutput(session.dir() / "sensors.csv");
@@ -441,7 +736,12 @@ RunResult runScenario(Scenario sc, const RunOptions& options) {
 
 RunResult replayLog(const ReplayOptions& replay, const RunOptions& options) {
   std::vector<ScenarioVariant> variants{{"", ScenarioObserver{}}};
-  if (!replay.scenario.empty()) variants = parseScenarioFile(replay.scenario).variants;
+  Estimators estimators;
+  if (!replay.scenario.empty()) {
+    const Scenario sc = parseScenarioFile(replay.scenario);
+    variants = sc.variants;
+    estimators = estimatorsOf(sc);
+  }
   const SensorLog log = readSensorLog(replay.log);
   if (log.frames.empty()) throw SensorLogError(replay.log + ": the log has no samples");
   double rate = replay.rate;
@@ -464,7 +764,7 @@ RunResult replayLog(const ReplayOptions& replay, const RunOptions& options) {
   LoadOptions load;
   load.packages = replay.packages;
   const RobotModel robot = loadUrdf(replay.urdf, load);
-  Session session(robot, robot, log.layout, variants, rate, options);
+  Session session(robot, robot, log.layout, variants, rate, options, estimators);
   session.open(false);
   Progress progress(options.progress, "proprio replay");
   const int n = static_cast<int>(log.frames.size());
@@ -486,8 +786,9 @@ std::string summaryTable(const RunResult& r) {
   std::snprintf(buf, sizeof(buf), "%-10s %8s %12s %12s %7s %7s %7s %13s %7s %13s %13s\n", "variant",
                 "windows", "start (smp)", "end (smp)", "FA %", "miss %", "link %", "|df| N med/90",
                 "found %", "dp mm med/90", "upd ms med/99");
-  out << buf;
+  if (r.single) out << buf;
   for (const auto& v : r.variants) {
+    if (!r.single) break;
     const Metrics& m = v.metrics;
     int detected = 0, worst_start = 0, worst_end = 0;
     for (const auto& w : m.windows) {
@@ -514,7 +815,8 @@ std::string summaryTable(const RunResult& r) {
             .c_str());
     out << buf;
   }
-  if (!r.contact_names.empty() && !r.variants.empty() && r.variants.front().metrics.has_truth) {
+  if (r.single && !r.contact_names.empty() && !r.variants.empty() &&
+      r.variants.front().metrics.has_truth) {
     out << "\n";
     std::string head = "contact              true link             ";
     for (const auto& v : r.variants) {
@@ -538,6 +840,7 @@ std::string summaryTable(const RunResult& r) {
       out << row << "\n";
     }
   }
+  if (r.multi) out << multiSummary(r);
   return out.str();
 }
 

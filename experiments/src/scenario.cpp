@@ -10,6 +10,8 @@
 #include <set>
 #include <sstream>
 
+#include "proprio/solvers/registry.h"
+
 namespace proprio {
 
 namespace fs = std::filesystem;
@@ -198,7 +200,7 @@ class Parser {
     if (!root.IsDefined() || root.IsNull()) fail("", "the scenario is empty");
     checkKeys(root, "",
               {"description", "robot", "simulation", "sensors", "contacts", "observer",
-               "observer_variants"});
+               "observer_variants", "estimators", "multicontact"});
     if (root["description"] && !root["description"].IsScalar())
       fail("description", "expected text, got " + describe(root["description"]));
     requireKey(root, "", "robot");
@@ -212,6 +214,74 @@ class Parser {
       parseVariants(root["observer_variants"]);
     } else {
       sc_->variants.push_back({"", sc_->observer});
+    }
+    if (root["estimators"]) parseEstimators(root["estimators"]);
+    if (root["multicontact"]) parseMultiContact(root["multicontact"]);
+  }
+
+  void parseEstimators(const YAML::Node& n) {
+    const std::string what = "expected a non-empty list of single, multi, got ";
+    if (!n.IsSequence() || n.size() == 0) fail("estimators", what + describe(n));
+    ScenarioEstimators e{false, false};
+    for (size_t i = 0; i < n.size(); ++i) {
+      const std::string path = "estimators[" + std::to_string(i) + "]";
+      sc_->lines[path] = lineOf(n[i]);
+      const std::string v = choice(n[i], path, {"single", "multi"});
+      bool& on = v == "single" ? e.single : e.multi;
+      if (on) fail(path, "'" + v + "' listed twice");
+      on = true;
+    }
+    sc_->estimators = e;
+  }
+
+  void parseMultiContact(const YAML::Node& n) {
+    const std::string path = "multicontact";
+    const std::vector<std::string> solvers = solvers::registeredSolvers();
+    std::vector<std::string> known{"solver",     "max_contacts",   "friction_cone",
+                                   "mu",         "direction",      "max_iterations",
+                                   "tolerance",  "time_budget_ms"};
+    known.insert(known.end(), solvers.begin(), solvers.end());
+    checkKeys(n, path, known);
+    ScenarioMultiContact& m = sc_->multicontact;
+    if (n["solver"]) {
+      const std::string name = text(n["solver"], path + ".solver");
+      if (std::find(solvers.begin(), solvers.end(), name) == solvers.end()) {
+        std::string list;
+        for (const auto& s : solvers) list += (list.empty() ? "" : ", ") + s;
+        fail(path + ".solver", "unknown solver '" + name + "' (registered solvers: " +
+                                   (list.empty() ? "none" : list) + ")");
+      }
+      m.solver = name;
+    }
+    auto count = [&](const char* key, int lo, int hi) {
+      const std::uint64_t v = unsignedInteger(n[key], path + "." + key);
+      if (v < static_cast<std::uint64_t>(lo) || v > static_cast<std::uint64_t>(hi))
+        fail(path + "." + key, "expected an integer in [" + std::to_string(lo) + ", " +
+                                   std::to_string(hi) + "], got " + describe(n[key]));
+      return static_cast<int>(v);
+    };
+    if (n["max_contacts"]) m.max_contacts = count("max_contacts", 1, 16);
+    if (n["friction_cone"]) m.friction_cone = boolean(n["friction_cone"], path + ".friction_cone");
+    if (n["mu"]) m.mu = positive(n["mu"], path + ".mu", " (friction coefficient)");
+    if (n["direction"])
+      m.direction = choice(n["direction"], path + ".direction", {"push", "pull", "either"});
+    if (n["max_iterations"]) m.max_iterations = count("max_iterations", 1, 100000);
+    if (n["tolerance"]) m.tolerance = positive(n["tolerance"], path + ".tolerance", "");
+    if (n["time_budget_ms"])
+      m.time_budget_ms =
+          nonNegative(n["time_budget_ms"], path + ".time_budget_ms", " (ms per sample, 0: none)");
+    for (const auto& s : solvers) {
+      const YAML::Node o = n[s];
+      if (!o) continue;
+      const std::string sub = path + "." + s;
+      recordKeys(o, sub);
+      std::map<std::string, std::string>& options = m.solver_options[s];
+      for (auto it = o.begin(); it != o.end(); ++it) {
+        const std::string key = sub + "." + it->first.Scalar();
+        if (!it->second.IsScalar())
+          fail(key, "expected a value (number, name or true/false), got " + describe(it->second));
+        options[it->first.Scalar()] = it->second.Scalar();
+      }
     }
   }
 
@@ -692,6 +762,33 @@ PlantConfig toPlantConfig(const Scenario& sc, const RobotModel& robot) {
   for (const auto& s : sc.robot.force_sensors) config.force_sensors.push_back({s.name, s.link});
   config.imu_frame = sc.robot.imu_link;
   return config;
+}
+
+mc::MultiContactConfig toMultiContactConfig(const Scenario& sc) {
+  using Direction = mc::MultiContactConfig::Direction;
+  const ScenarioMultiContact& m = sc.multicontact;
+  mc::MultiContactConfig c;
+  if (m.direction) {
+    c.direction = *m.direction == "pull"     ? Direction::kPull
+                  : *m.direction == "either" ? Direction::kEither
+                                             : Direction::kPush;
+  } else {
+    // The observer's point selection, as the observer resolves it (its default included).
+    const ScenarioObserver& o = sc.variants.empty() ? sc.observer : sc.variants.front().observer;
+    const ObserverConfig::Selection selection = toObserverConfig(o, sc.simulation.rate).selection;
+    c.direction = selection == ObserverConfig::Selection::kPush   ? Direction::kPush
+                  : selection == ObserverConfig::Selection::kPull ? Direction::kPull
+                                                                  : Direction::kEither;
+  }
+  if (m.max_contacts) c.max_contacts = *m.max_contacts;
+  if (m.friction_cone) c.friction_cone = *m.friction_cone;
+  if (m.mu) c.mu = *m.mu;
+  if (m.max_iterations) c.solver.max_iterations = *m.max_iterations;
+  if (m.tolerance) c.solver.tolerance = *m.tolerance;
+  if (m.time_budget_ms) c.solver.time_budget_ms = *m.time_budget_ms;
+  if (auto it = m.solver_options.find(m.solver); it != m.solver_options.end())
+    c.solver.extra = it->second;
+  return c;
 }
 
 ObserverConfig toObserverConfig(const ScenarioObserver& o, double rate) {

@@ -16,6 +16,7 @@
 #include "proprio/core/estimate.h"
 #include "proprio/core/robot_model.h"
 #include "proprio/core/sensors.h"
+#include "proprio/multicontact/estimator.h"
 
 namespace proprio {
 
@@ -92,6 +93,74 @@ Metrics computeMetrics(const RobotModel& robot, const std::vector<Estimate>& est
                        const std::vector<TruthFrame>& truth,
                        const std::vector<std::string>& contact_names, double threshold,
                        double period, int association_margin = 50);
+
+/// The estimated contact that stands for a true one at a sample.
+struct ContactMatch {
+  int index = -1;        ///< into MultiEstimate::contacts, -1 when none is left
+  bool on_link = false;  ///< on the true contact's link (a match); else the nearest left over
+};
+
+/// Per sample and true contact (scenario index), the estimated contact matched to it. A true
+/// contact is *active* when its own force exceeds the threshold; inactive ones get none. Matching
+/// is one to one, the strongest true contact first: an estimated contact on the true contact's
+/// link (the one with the nearest point in the link frame when several are); a true contact left
+/// without one then gets the nearest (in W) estimated contact still free, with on_link false.
+/// @pre truth.size() == estimates.size().
+std::vector<std::vector<ContactMatch>> matchContacts(
+    const std::vector<mc::MultiEstimate>& estimates, const std::vector<TruthFrame>& truth,
+    int num_contacts, double threshold);
+
+/// A change of the true contact count (one contact's force crossing the threshold) and the
+/// estimated count's change to the same value nearest to it.
+struct CountChange {
+  int sample = 0;  ///< first sample at the new true count
+  double t = 0.0;
+  int from = 0, to = 0;
+  bool followed = false;  ///< the estimated count changed to `to` within 50 samples
+  int delay_samples = 0;  ///< estimated change sample - true change sample
+};
+
+/// Per true contact, over the detected samples in which it is active.
+struct MultiContactMetrics {
+  int contact = -1;
+  std::string name;
+  std::string true_link;
+  int active_samples = 0;  ///< samples in which its force exceeds the threshold
+  int samples = 0;         ///< of those, detected
+  double link_accuracy = 0.0;  ///< an estimated contact on its link (matched) / samples
+  /// N, ||f_est - f_true|| with the estimate matchContacts() gives, ||f_true|| without one (the
+  /// contact was missed).
+  Stat force_error;
+  double found_rate = 0.0;  ///< matched with a point on the mesh / samples
+  Stat point_error;         ///< m, in the link frame, matched and found
+  double identifiable_rate = 0.0;  ///< matched and identifiable / matched
+};
+
+/// Everything metrics.json reports for the multi-contact estimator (or, for the side-by-side
+/// table, for the single observer's estimates read as at most one contact per sample).
+struct MultiMetrics {
+  bool has_truth = false;
+  int samples = 0;
+  int detected_samples = 0;
+  double threshold = 0.0;
+  double count_accuracy = 0.0;  ///< samples whose estimated count equals the true one / samples
+  std::vector<CountChange> count_changes;
+  std::vector<MultiContactMetrics> contacts;
+  Stat update_seconds;  ///< MultiEstimate::update_seconds over all samples
+  Stat solve_seconds;   ///< MultiEstimate::solve_seconds over samples with a solve
+  Stat iterations;      ///< over samples with a solve
+  std::vector<std::pair<std::string, int>> statuses;  ///< MultiStatus name -> samples
+};
+
+/// A single-contact estimate as a multi-contact one (a contact when detected and isolated).
+mc::MultiEstimate asMultiEstimate(const Estimate& single);
+
+/// Computes the multi-contact metrics; `truth` may be empty (replay: counts and times only).
+/// @pre truth is empty or truth.size() == estimates.size().
+MultiMetrics computeMultiMetrics(const RobotModel& robot,
+                                 const std::vector<mc::MultiEstimate>& estimates,
+                                 const std::vector<TruthFrame>& truth,
+                                 const std::vector<std::string>& contact_names, double threshold);
 
 /// The metrics as a JSON object, pretty-printed (NaN as null; times in s, forces in N, distances
 /// in m), as metrics.json holds them per variant.

@@ -31,6 +31,32 @@ struct ForcePlotData {
 /// over the true one (pale, wide).
 std::string forcePlotSvg(const RobotModel& robot, const ForcePlotData& data);
 
+/// One contact's lane of multiForcePlotSvg(): a true contact and the estimate matched to it (with
+/// truth), or one tracked estimate (without). Vectors have the size of MultiForcePlotData::t,
+/// except the truth ones, which are empty without ground truth.
+struct ContactLane {
+  std::string label;
+  std::vector<double> f_est;   ///< N, force norm of the lane's estimate (0 when none)
+  std::vector<int> body_est;   ///< its body, -1 when none
+  std::vector<double> f_true;  ///< N, the true contact's force norm
+  std::vector<int> body_true;  ///< the true contact's body while it is above the threshold, else -1
+};
+
+/// Time series of a multi-contact run for multiForcePlotSvg().
+struct MultiForcePlotData {
+  std::string title;
+  std::vector<double> t;  ///< s
+  double threshold = 0.0;
+  std::vector<int> count_est;   ///< estimated contact count
+  std::vector<int> count_true;  ///< true count (contacts above the threshold); empty without truth
+  std::vector<ContactLane> lanes;
+};
+
+/// A panel of the contact count over time (estimated over true), then one lane per contact: its
+/// force norm, estimated over true with the threshold, and a strip of the estimate's link (green on
+/// the true link, orange on another, the true contact's time pale beneath).
+std::string multiForcePlotSvg(const RobotModel& robot, const MultiForcePlotData& data);
+
 /// One estimated line of action, with its contact point when found.
 struct PlotLine {
   Eigen::Vector3d p_W = Eigen::Vector3d::Zero();   ///< a point of the line, in W

@@ -3,10 +3,12 @@
 /// `proprio run` and `proprio replay`: simulate a scenario (or read a recorded sensor log), run the
 /// observer variants on the sensor stream and write the outputs of docs/scenario.md into a folder:
 /// estimates.csv (and estimates_<variant>.csv), truth.csv, sensors.csv, metrics.json, force.svg
-/// and robot.svg (and per-variant figures).
+/// and robot.svg (and per-variant figures); with the multi-contact estimator estimates_multi.csv,
+/// force_multi.svg and robot_multi.svg.
 
 #include <iosfwd>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -34,6 +36,18 @@ struct VariantResult {
   Metrics metrics;
 };
 
+/// The multi-contact estimator's outcome (it runs on the first variant's observer).
+struct MultiResult {
+  std::string solver;
+  std::string estimates_file;  ///< "estimates_multi.csv"
+  std::string variant;         ///< the observer variant whose residual it reads ("" without)
+  mc::MultiContactConfig config;
+  MultiMetrics metrics;
+  /// The first variant's single-contact estimates scored the same way (at most one contact per
+  /// sample), for the side-by-side table.
+  MultiMetrics single_metrics;
+};
+
 /// The outcome of a run or replay.
 struct RunResult {
   std::string out_dir;
@@ -42,6 +56,8 @@ struct RunResult {
   double rate = 0.0;  ///< Hz
   std::vector<std::string> contact_names;
   std::vector<VariantResult> variants;
+  bool single = true;                ///< the single observer's outputs were written
+  std::optional<MultiResult> multi;  ///< when the multi-contact estimator ran
 };
 
 /// Parses and validates the scenario file, loads its robot, then simulates and estimates. Nothing
@@ -58,8 +74,9 @@ struct ReplayOptions {
   std::string log;                              ///< sensor log (docs/sensor_log.md)
   std::string urdf;                             ///< the robot
   std::map<std::string, std::string> packages;  ///< package name -> folder
-  /// Optional scenario file whose `observer` and `observer_variants` sections configure the
-  /// observer (its other sections are checked but not used); empty: the observer's defaults.
+  /// Optional scenario file whose `observer`, `observer_variants`, `estimators` and
+  /// `multicontact` sections configure the estimators (its other sections are checked but not
+  /// used); empty: the single observer with its defaults.
   std::string scenario;
   /// Sample rate, Hz; 0: from the log's median time step (rounded to a whole Hz when within 1e-6).
   double rate = 0.0;
@@ -72,7 +89,9 @@ RunResult replayLog(const ReplayOptions& replay, const RunOptions& options);
 
 /// The short table printed at the end of a run: one row per variant (detection delay, false alarm
 /// and missed rates, isolation accuracy, force and point errors, found rate, update time), then
-/// per contact the true link and the link each variant found most often.
+/// per contact the true link and the link each variant found most often; with the multi-contact
+/// estimator, per contact the single observer and the multi-contact estimator side by side (link,
+/// force, found and point figures), the count accuracy and the solve times.
 std::string summaryTable(const RunResult& result);
 
 }  // namespace proprio

@@ -17,6 +17,7 @@
 #include "proprio/core/observer.h"
 #include "proprio/core/plant.h"
 #include "proprio/core/robot_model.h"
+#include "proprio/multicontact/estimator.h"
 
 namespace proprio {
 
@@ -116,6 +117,27 @@ struct ScenarioVariant {
   ScenarioObserver observer;  ///< `observer:` merged with the entry's overrides
 };
 
+/// `estimators:` which estimators run on the sensor stream.
+struct ScenarioEstimators {
+  bool single = true;  ///< the single-contact observer (every variant)
+  bool multi = true;   ///< the multi-contact estimator, on the first variant's observer
+};
+
+/// `multicontact:` keys; unset keys keep MultiContactConfig's and SolverOptions' defaults.
+struct ScenarioMultiContact {
+  std::string solver = "ipopt";  ///< a registered solver (proprio/solvers/registry.h)
+  std::optional<int> max_contacts;
+  std::optional<bool> friction_cone;
+  std::optional<double> mu;
+  std::optional<std::string> direction;  ///< push | pull | either
+  std::optional<int> max_iterations;
+  std::optional<double> tolerance;
+  std::optional<double> time_budget_ms;
+  /// Solver name -> its own options (key -> value as written), e.g. {"ipopt": {"linear_solver":
+  /// "mumps"}}; only the chosen solver's map reaches it.
+  std::map<std::string, std::map<std::string, std::string>> solver_options;
+};
+
 /// A whole scenario file.
 struct Scenario {
   std::string file;  ///< the path it was read from, as given
@@ -127,6 +149,8 @@ struct Scenario {
   /// The observer configurations to run, each on the same sensor stream. Without
   /// `observer_variants:` a single variant with an empty name and `observer`.
   std::vector<ScenarioVariant> variants;
+  ScenarioEstimators estimators;
+  ScenarioMultiContact multicontact;
   /// Line (1-based) of every key path that was read, e.g. "contacts[1].link" -> 12.
   std::map<std::string, int> lines;
 
@@ -145,10 +169,16 @@ PlantConfig toPlantConfig(const Scenario& scenario, const RobotModel& robot);
 /// The observer configuration of one variant at the given sample rate (Hz).
 ObserverConfig toObserverConfig(const ScenarioObserver& observer, double rate);
 
+/// The multi-contact estimator's configuration. Without `multicontact.direction` the first
+/// variant's observer `selection` decides (push -> push, pull -> pull (the observer's default),
+/// nearest -> either).
+mc::MultiContactConfig toMultiContactConfig(const Scenario& scenario);
+
 /// Parses a scenario from YAML text. Relative paths are resolved against `base_dir`; messages
 /// name `file`.
 /// @throws ScenarioError on malformed YAML, an unknown key, a missing required key, a value of
-///   the wrong type or out of range, naming the file, line and key.
+///   the wrong type or out of range, an unknown solver (with the registered ones), naming the
+///   file, line and key.
 Scenario parseScenarioString(const std::string& yaml, const std::string& file,
                              const std::string& base_dir);
 
