@@ -473,9 +473,8 @@ nlohmann::json toJson(const MultiMetrics& m) {
   j["count_accuracy"] = jsonNumber(m.count_accuracy);
   nlohmann::json changes = nlohmann::json::array();
   for (const auto& c : m.count_changes) {
-    nlohmann::json o{{"sample", c.sample}, {"t", c.t},
-                     {"from", c.from},     {"to", c.to},
-                     {"followed", c.followed}};
+    nlohmann::json o{
+        {"sample", c.sample}, {"t", c.t}, {"from", c.from}, {"to", c.to}, {"followed", c.followed}};
     if (c.followed) o["delay_samples"] = c.delay_samples;
     changes.push_back(o);
   }

@@ -116,8 +116,8 @@ void series(std::string* svg, const Panel& p, const std::vector<double>& t,
 
 /// Runs of equal body index as lane rectangles.
 void laneRects(std::string* svg, const Panel& p, const std::vector<double>& t,
-          const std::vector<int>& body, const std::map<int, int>& row_of, double row_h,
-          double inset, const std::string& fill) {
+               const std::vector<int>& body, const std::map<int, int>& row_of, double row_h,
+               double inset, const std::string& fill) {
   const size_t n = t.size();
   const double dt = n > 1 ? (t.back() - t.front()) / static_cast<double>(n - 1) : 0.0;
   size_t k = 0;
@@ -278,8 +278,8 @@ std::string multiForcePlotSvg(const RobotModel& robot, const MultiForcePlotData&
     for (double v : lane.f_true) vmax = std::max(vmax, v);
     const Panel p{left, y, pw, lane_h, t0, t1, 0.0, std::max(1.0, vmax * 1.1)};
     axes(&svg, p, "|f| (N)", false);
-    svg += "<text x='" + fmt(p.x0) + "' y='" + fmt(p.y0 - 6) + "'>" + escape(lane.label) +
-           "</text>\n";
+    svg +=
+        "<text x='" + fmt(p.x0) + "' y='" + fmt(p.y0 - 6) + "'>" + escape(lane.label) + "</text>\n";
     if (!lane.f_true.empty())
       series(&svg, p, d.t, lane.f_true, "stroke='#2ca02c' stroke-width='4' opacity='0.5'");
     series(&svg, p, d.t, lane.f_est, "stroke='#1f4e9c' stroke-width='1.3'");
@@ -301,8 +301,8 @@ std::string multiForcePlotSvg(const RobotModel& robot, const MultiForcePlotData&
     }
     for (int b : lane.body_true)
       if (b >= 0) row_of[b] = 0;
-    if (!lane.body_true.empty()) laneRects(&svg, ps, d.t, lane.body_true, row_of, strip_h, 0.0,
-                                         "#d9efd9");
+    if (!lane.body_true.empty())
+      laneRects(&svg, ps, d.t, lane.body_true, row_of, strip_h, 0.0, "#d9efd9");
     laneRects(&svg, ps, d.t, right_est, row_of, strip_h, 4.0, "#2ca02c");
     laneRects(&svg, ps, d.t, wrong_est, row_of, strip_h, 4.0, "#ff7f0e");
     std::string links;

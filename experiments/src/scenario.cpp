@@ -237,9 +237,9 @@ class Parser {
   void parseMultiContact(const YAML::Node& n) {
     const std::string path = "multicontact";
     const std::vector<std::string> solvers = solvers::registeredSolvers();
-    std::vector<std::string> known{"solver",     "max_contacts",   "friction_cone",
-                                   "mu",         "direction",      "max_iterations",
-                                   "tolerance",  "time_budget_ms"};
+    std::vector<std::string> known{"solver",    "max_contacts",  "friction_cone",
+                                   "mu",        "direction",     "max_iterations",
+                                   "tolerance", "time_budget_ms"};
     known.insert(known.end(), solvers.begin(), solvers.end());
     checkKeys(n, path, known);
     ScenarioMultiContact& m = sc_->multicontact;

@@ -2,10 +2,13 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <map>
 #include <string>
 
-#include "proprio/experiments/scenario.h"
 #include "proprio/core/urdf_loader.h"
+#include "proprio/experiments/scenario.h"
+#include "proprio/solvers/registry.h"
 #include "support/test_support.h"
 
 namespace proprio {
@@ -129,7 +132,8 @@ TEST(Scenario, ParsesEveryKey) {
 }
 
 TEST(Scenario, PaperScenariosAreValid) {
-  for (const char* name : {"paper_sim_elbows.yaml", "paper_hrp4_arms.yaml"}) {
+  for (const char* name : {"paper_sim_elbows.yaml", "paper_hrp4_arms.yaml", "two_elbows.yaml",
+                           "three_contacts.yaml", "two_contacts_hrp4.yaml"}) {
     Scenario sc = parseScenarioFile(std::string(PROPRIO_SOURCE_DIR) + "/experiments/" + name);
     EXPECT_NO_THROW(validateScenario(&sc, robot())) << name;
   }
@@ -279,6 +283,137 @@ TEST(Scenario, RefusesBadValuesAndMissingKeys) {
   const std::string yaml = refusal(edit("  rate: 200", "  rate: [200"));
   EXPECT_NE(yaml.find("s.yaml:"), std::string::npos) << yaml;
   EXPECT_NE(yaml.find("malformed YAML"), std::string::npos) << yaml;
+}
+
+/// kGood followed by `tail`, and the line number (1-based) of the tail's first line.
+std::string withTail(const std::string& tail, int* first_line) {
+  const std::string good = kGood;
+  *first_line = static_cast<int>(std::count(good.begin(), good.end(), '\n')) + 1;
+  return good + tail;
+}
+
+TEST(Scenario, EstimatorsAndMultiContactDefaults) {
+  Scenario sc = parse(kGood);
+  EXPECT_TRUE(sc.estimators.single);
+  EXPECT_TRUE(sc.estimators.multi);
+  EXPECT_EQ(sc.multicontact.solver, "ipopt");
+  const mc::MultiContactConfig c = toMultiContactConfig(sc);
+  const mc::MultiContactConfig defaults;
+  EXPECT_EQ(c.max_contacts, defaults.max_contacts);
+  EXPECT_EQ(c.friction_cone, defaults.friction_cone);
+  EXPECT_DOUBLE_EQ(c.solver.time_budget_ms, defaults.solver.time_budget_ms);
+  // No direction given: the first variant's observer selection decides; kGood sets none, and the
+  // observer's default selection is pull.
+  EXPECT_EQ(c.direction, mc::MultiContactConfig::Direction::kPull);
+  int line = 0;
+  Scenario push = parse(withTail("multicontact: {solver: ceres}\n", &line));
+  push.variants[0].observer.selection = "push";
+  EXPECT_EQ(toMultiContactConfig(push).direction, mc::MultiContactConfig::Direction::kPush);
+  push.variants[0].observer.selection = "nearest";
+  EXPECT_EQ(toMultiContactConfig(push).direction, mc::MultiContactConfig::Direction::kEither);
+}
+
+TEST(Scenario, ParsesEveryMultiContactKey) {
+  int line = 0;
+  Scenario sc = parse(withTail(R"(estimators: [multi]
+multicontact:
+  solver: ceres
+  max_contacts: 3
+  friction_cone: true
+  mu: 0.5
+  direction: either
+  max_iterations: 80
+  tolerance: 1e-9
+  time_budget_ms: 2.5
+  ceres: {linear_solver: dense_qr, threads: 1}
+  ipopt: {print_level: 0}
+)",
+                               &line));
+  validateScenario(&sc, robot());
+  EXPECT_FALSE(sc.estimators.single);
+  EXPECT_TRUE(sc.estimators.multi);
+  EXPECT_EQ(sc.lines.at("multicontact.mu"), line + 5);
+  const mc::MultiContactConfig c = toMultiContactConfig(sc);
+  EXPECT_EQ(c.max_contacts, 3);
+  EXPECT_TRUE(c.friction_cone);
+  EXPECT_DOUBLE_EQ(c.mu, 0.5);
+  EXPECT_EQ(c.direction, mc::MultiContactConfig::Direction::kEither);
+  EXPECT_EQ(c.solver.max_iterations, 80);
+  EXPECT_DOUBLE_EQ(c.solver.tolerance, 1e-9);
+  EXPECT_DOUBLE_EQ(c.solver.time_budget_ms, 2.5);
+  // Only the chosen solver's own options reach it.
+  const std::map<std::string, std::string> ceres{{"linear_solver", "dense_qr"}, {"threads", "1"}};
+  EXPECT_EQ(c.solver.extra, ceres);
+  EXPECT_EQ(sc.multicontact.solver_options.at("ipopt").at("print_level"), "0");
+}
+
+TEST(Scenario, RefusesUnknownSolverWithTheRegisteredOnes) {
+  int line = 0;
+  const std::string msg = refusal(withTail("multicontact:\n  solver: ipopot\n", &line));
+  std::string list;
+  for (const auto& name : solvers::registeredSolvers()) list += (list.empty() ? "" : ", ") + name;
+  EXPECT_NE(list.find("ipopt"), std::string::npos) << list;
+  EXPECT_NE(list.find("ceres"), std::string::npos) << list;
+  EXPECT_NE(
+      msg.find("s.yaml:" + std::to_string(line + 1) +
+               ": multicontact.solver: unknown solver 'ipopot' (registered solvers: " + list + ")"),
+      std::string::npos)
+      << msg;
+}
+
+TEST(Scenario, RefusesBadEstimatorsAndMultiContactKeys) {
+  int line = 0;
+  const std::string key = refusal(withTail("multicontact:\n  max_contact: 2\n", &line));
+  EXPECT_NE(key.find("s.yaml:" + std::to_string(line + 1) +
+                     ": multicontact.max_contact: unknown key (hint: did you mean "
+                     "'max_contacts'?"),
+            std::string::npos)
+      << key;
+  const std::string map =
+      refusal(withTail("multicontact:\n  snopt: {major_iterations: 5}\n", &line));
+  EXPECT_NE(map.find("s.yaml:" + std::to_string(line + 1) + ": multicontact.snopt: unknown key"),
+            std::string::npos)
+      << map;
+  const std::string top = refusal(withTail("estimator: [single]\n", &line));
+  EXPECT_NE(top.find("s.yaml:" + std::to_string(line) +
+                     ": estimator: unknown key (hint: did you mean 'estimators'?"),
+            std::string::npos)
+      << top;
+  const std::string which = refusal(withTail("estimators: [single, mult]\n", &line));
+  EXPECT_NE(which.find("s.yaml:" + std::to_string(line) +
+                       ": estimators[1]: expected one of single, multi, got 'mult'"),
+            std::string::npos)
+      << which;
+  const std::string twice = refusal(withTail("estimators: [multi, multi]\n", &line));
+  EXPECT_NE(twice.find("estimators[1]: 'multi' listed twice"), std::string::npos) << twice;
+  const std::string empty = refusal(withTail("estimators: []\n", &line));
+  EXPECT_NE(empty.find("estimators: expected a non-empty list of single, multi, got a list of 0 "
+                       "items"),
+            std::string::npos)
+      << empty;
+  const std::string count = refusal(withTail("multicontact: {max_contacts: 0}\n", &line));
+  EXPECT_NE(count.find("multicontact.max_contacts: expected an integer in [1, 16], got '0'"),
+            std::string::npos)
+      << count;
+  const std::string mu = refusal(withTail("multicontact: {mu: -0.2}\n", &line));
+  EXPECT_NE(mu.find("multicontact.mu: expected a positive number (friction coefficient), got "
+                    "'-0.2'"),
+            std::string::npos)
+      << mu;
+  const std::string direction = refusal(withTail("multicontact: {direction: pushh}\n", &line));
+  EXPECT_NE(direction.find("multicontact.direction: expected one of push, pull, either, got "
+                           "'pushh' (hint: did you mean 'push'?)"),
+            std::string::npos)
+      << direction;
+  const std::string budget = refusal(withTail("multicontact: {time_budget_ms: -1}\n", &line));
+  EXPECT_NE(budget.find("multicontact.time_budget_ms: expected a number >= 0"), std::string::npos)
+      << budget;
+  const std::string option =
+      refusal(withTail("multicontact:\n  ipopt: {print_level: [0]}\n", &line));
+  EXPECT_NE(option.find("s.yaml:" + std::to_string(line + 1) +
+                        ": multicontact.ipopt.print_level: expected a value"),
+            std::string::npos)
+      << option;
 }
 
 TEST(Scenario, RefusesBeforeAnythingRuns) {

@@ -125,14 +125,14 @@ struct MultiContactMetrics {
   int contact = -1;
   std::string name;
   std::string true_link;
-  int active_samples = 0;  ///< samples in which its force exceeds the threshold
-  int samples = 0;         ///< of those, detected
+  int active_samples = 0;      ///< samples in which its force exceeds the threshold
+  int samples = 0;             ///< of those, detected
   double link_accuracy = 0.0;  ///< an estimated contact on its link (matched) / samples
   /// N, ||f_est - f_true|| with the estimate matchContacts() gives, ||f_true|| without one (the
   /// contact was missed).
   Stat force_error;
-  double found_rate = 0.0;  ///< matched with a point on the mesh / samples
-  Stat point_error;         ///< m, in the link frame, matched and found
+  double found_rate = 0.0;         ///< matched with a point on the mesh / samples
+  Stat point_error;                ///< m, in the link frame, matched and found
   double identifiable_rate = 0.0;  ///< matched and identifiable / matched
 };
 

@@ -13,8 +13,8 @@
 #include <vector>
 
 #include "proprio/core/observer.h"
-#include "proprio/experiments/scenario.h"
 #include "proprio/experiments/metrics.h"
+#include "proprio/experiments/scenario.h"
 
 namespace proprio {
 
