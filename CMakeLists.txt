@@ -48,6 +48,8 @@ if(PROPRIO_BUILD_TESTS)
 endif()
 
 add_subdirectory(core)
+add_subdirectory(multicontact)
+add_subdirectory(solvers)
 add_subdirectory(models)
 add_subdirectory(experiments)
 add_subdirectory(notebooks_cpp)

@@ -41,12 +41,12 @@ struct MultiContactConfig {
 
 /// One estimated contact.
 struct ContactEstimate {
-  int id = -1;    ///< stable across samples while the contact lasts
-  int body = -1;  ///< index into RobotModel::bodies
-  Eigen::Vector3d f_W = Eigen::Vector3d::Zero();   ///< force on the robot, in W
+  int id = -1;                                    ///< stable across samples while the contact lasts
+  int body = -1;                                  ///< index into RobotModel::bodies
+  Eigen::Vector3d f_W = Eigen::Vector3d::Zero();  ///< force on the robot, in W
   Eigen::Vector3d p_WC = Eigen::Vector3d::Zero();  ///< contact point, in W
   Eigen::Vector3d p_BC = Eigen::Vector3d::Zero();  ///< contact point, in the body frame
-  bool point_on_mesh = false;  ///< p_BC lies on the body's mesh (within 1 mm)
+  bool point_on_mesh = false;                      ///< p_BC lies on the body's mesh (within 1 mm)
   /// Its 5 unknowns' columns are independent of the others' in the stacked problem. When false,
   /// f_W is the summed force of the contacts it cannot be told apart from and no point is claimed.
   bool identifiable = true;
