@@ -260,7 +260,7 @@ class Parser {
                                    std::to_string(hi) + "], got " + describe(n[key]));
       return static_cast<int>(v);
     };
-    if (n["max_contacts"]) m.max_contacts = count("max_contacts", 1, 16);
+    if (n["max_contacts"]) m.max_contacts = count("max_contacts", 1, mc::kMaxContacts);
     if (n["friction_cone"]) m.friction_cone = boolean(n["friction_cone"], path + ".friction_cone");
     if (n["mu"]) m.mu = positive(n["mu"], path + ".mu", " (friction coefficient)");
     if (n["direction"])

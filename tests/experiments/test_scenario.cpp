@@ -392,7 +392,7 @@ TEST(Scenario, RefusesBadEstimatorsAndMultiContactKeys) {
             std::string::npos)
       << empty;
   const std::string count = refusal(withTail("multicontact: {max_contacts: 0}\n", &line));
-  EXPECT_NE(count.find("multicontact.max_contacts: expected an integer in [1, 16], got '0'"),
+  EXPECT_NE(count.find("multicontact.max_contacts: expected an integer in [1, 8], got '0'"),
             std::string::npos)
       << count;
   const std::string mu = refusal(withTail("multicontact: {mu: -0.2}\n", &line));

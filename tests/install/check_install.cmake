@@ -1,5 +1,6 @@
 # Installs the build tree into a scratch prefix, builds the consumer project against it with
-# find_package(proprio), runs it on the project's robot and checks its output.
+# find_package(proprio), runs it on the project's robot and checks its output (the model's DoF,
+# and a solver it registers through the installed registry, run on a problem).
 set(prefix ${WORK_DIR}/prefix)
 file(REMOVE_RECURSE ${WORK_DIR})
 execute_process(COMMAND ${CMAKE_COMMAND} --install ${BUILD_DIR} --prefix ${prefix}
@@ -22,5 +23,12 @@ execute_process(COMMAND ${WORK_DIR}/build/consumer ${URDF}
                 RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
 if(NOT rc EQUAL 0 OR NOT out MATCHES "dof 37 nv 43")
   message(FATAL_ERROR "the consumer printed '${out}' '${err}' (exit ${rc}), expected 'dof 37 nv 43'")
+endif()
+# The third solver, registered by the consumer through the installed proprio::solvers, is listed
+# beside the built-in ones and recovers the force of its problem.
+if(NOT out MATCHES "solvers: ceres fixed_points ipopt\n" OR
+   NOT out MATCHES "fixed_points: converged, force error [^\n]* N")
+  message(FATAL_ERROR "the consumer printed '${out}', expected the solvers 'ceres fixed_points "
+                      "ipopt' and 'fixed_points: converged, force error ... N'")
 endif()
 message(STATUS "installed package works: ${out}")
