@@ -741,4 +741,19 @@ Eigen::Isometry3d Observer::basePose() const {
   return X;
 }
 
+Eigen::Isometry3d Observer::bodyPose(int body) const {
+  Eigen::Isometry3d X = impl_->dyn.pose(body);
+  X.translation() += impl_->p_WB;
+  return X;
+}
+
+void Observer::bodyJacobian(int body, Eigen::Matrix<double, 6, Eigen::Dynamic>* J_WB) const {
+  impl_->dyn.jacobian(body, J_WB);
+}
+
+const MeshQuery& Observer::meshQuery(int body) const { return impl_->mesh[body]; }
+const MeshQuery& Observer::hullQuery(int body) const { return impl_->hull[body]; }
+const std::vector<int>& Observer::subtree(int body) const { return impl_->subtree[body]; }
+bool Observer::calibrating() const { return impl_->tare_count < impl_->tare_samples; }
+
 }  // namespace proprio

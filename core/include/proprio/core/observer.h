@@ -32,6 +32,8 @@
 
 namespace proprio {
 
+class MeshQuery;
+
 /// What the observer does and how. Every field has a usable default.
 struct ObserverConfig {
   /// Residual source (method.md section 1).
@@ -161,6 +163,25 @@ class Observer {
   double delay() const;
   /// The estimated base pose of the last sample (odometry + IMU), for diagnostics.
   Eigen::Isometry3d basePose() const;
+
+  /// Kinematics of the last sample at the observer's own estimated state (odometry + IMU + the
+  /// joint angles the residual used), lent to estimators that share its residual (the
+  /// multi-contact estimator): no allocation, valid until the next update() or reset().
+  /// The pose X_WB of `body` (index into RobotModel::bodies). O(1).
+  Eigen::Isometry3d bodyPose(int body) const;
+  /// The body Jacobian J_WB of `body`, rows [w; v of the body origin] in W, columns the nv
+  /// generalized velocities. O(chain).
+  /// @pre J_WB is 6 x nv (preallocated; the call does not resize it).
+  void bodyJacobian(int body, Eigen::Matrix<double, 6, Eigen::Dynamic>* J_WB) const;
+  /// The line queries over the body's mesh and over its convex hull, in the body frame (built at
+  /// construction).
+  const MeshQuery& meshQuery(int body) const;
+  const MeshQuery& hullQuery(int body) const;
+  /// The bodies of the subtree rooted at `body` (itself first).
+  const std::vector<int>& subtree(int body) const;
+  /// True while the standstill calibration (ObserverConfig::tare_time) is running: the stream is
+  /// declared contact-free and the residual is not yet corrected.
+  bool calibrating() const;
 
  private:
   struct Impl;
