@@ -23,7 +23,8 @@ namespace proprio::mc {
 
 /// What the estimator does and how. Every field has a usable default.
 struct MultiContactConfig {
-  /// At most this many simultaneous contacts (candidates are capped to it).
+  /// At most this many simultaneous contacts (candidates are capped to it), in
+  /// [1, kMaxContacts] (problem.h).
   int max_contacts = 4;
   /// Unilateral constraint on every contact force: push (f . n <= 0, the environment pushes on
   /// the robot), pull (f . n >= 0), or none.
@@ -35,6 +36,12 @@ struct MultiContactConfig {
   double regularization = 1e-6;
   /// Relative singular-value tolerance of the identifiability rank test.
   double rank_tolerance = 1e-3;
+  /// Row weights W (method.md section 6): a joint row is weighted by the inverse of its isolation
+  /// threshold (Observer::jointThresholds()), the base force rows by the inverse of the detection
+  /// threshold, the base moment rows by the inverse of (detection threshold * base_moment_arm).
+  double base_moment_arm = 0.1;  ///< m
+  /// Solves per sample alternating with moving the charts onto the meshes (solveOnSurface).
+  int surface_rounds = 4;
   /// Solver options (iterations, tolerance, time budget and solver-specific ones).
   SolverOptions solver;
 };
@@ -46,9 +53,15 @@ struct ContactEstimate {
   Eigen::Vector3d f_W = Eigen::Vector3d::Zero();  ///< force on the robot, in W
   Eigen::Vector3d p_WC = Eigen::Vector3d::Zero();  ///< contact point, in W
   Eigen::Vector3d p_BC = Eigen::Vector3d::Zero();  ///< contact point, in the body frame
-  bool point_on_mesh = false;                      ///< p_BC lies on the body's mesh (within 1 mm)
+  /// Moment of the contact's wrench about the body origin, in W: (p_WC - p_WBo) x f_W for an
+  /// identifiable contact, the summed wrench's moment for a non-identifiable one.
+  Eigen::Vector3d n_W = Eigen::Vector3d::Zero();
+  /// p_BC lies on the body's mesh (within 1 mm) and on the force's line of action.
+  bool point_on_mesh = false;
   /// Its 5 unknowns' columns are independent of the others' in the stacked problem. When false,
-  /// f_W is the summed force of the contacts it cannot be told apart from and no point is claimed.
+  /// [n_W; f_W] is the summed wrench of the contacts on this body it cannot be told apart from
+  /// (two contacts on one link), and no point is claimed: p_BC = 0 (the body origin),
+  /// point_on_mesh = false.
   bool identifiable = true;
 };
 
@@ -68,7 +81,9 @@ struct MultiEstimate {
   bool detected = false;
   int count = 0;                          ///< contacts[0..count) are valid
   std::vector<ContactEstimate> contacts;  ///< capacity max_contacts, size count
-  double leftover_norm = 0.0;             ///< ||W (tau_delta - sum J^T f)||
+  /// Candidates the branch analysis and the tracks proposed this sample (before pruning).
+  int candidates = 0;
+  double leftover_norm = 0.0;  ///< ||W (tau_delta - sum J^T f)||
   SolveStatus solver_status = SolveStatus::kNotRun;
   int iterations = 0;
   double solve_seconds = 0.0;

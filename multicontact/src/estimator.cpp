@@ -1,0 +1,665 @@
+#include "proprio/multicontact/estimator.h"
+
+#include <Eigen/Cholesky>
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+#include "branch.h"
+#include "proprio/core/mesh_query.h"
+#include "proprio/multicontact/problem.h"
+
+namespace proprio::mc {
+
+const char* toString(MultiStatus status) {
+  switch (status) {
+    case MultiStatus::kNoContact:
+      return "no_contact";
+    case MultiStatus::kSolved:
+      return "solved";
+    case MultiStatus::kFallback:
+      return "fallback";
+    case MultiStatus::kNotIdentifiable:
+      return "not_identifiable";
+    case MultiStatus::kInputRejected:
+      return "input_rejected";
+  }
+  return "unknown";
+}
+
+namespace {
+
+constexpr int kMaxCrossings = 256;
+constexpr int kMaxWrench = 6 * kMaxContacts;
+// A new contact matches a contact that ended on the previous sample when it is on the same body
+// within this distance (it keeps that contact's id).
+constexpr double kRematchDistance = 0.05;
+
+using Clock = std::chrono::steady_clock;
+using MatW = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxWrench, kMaxWrench>;
+using VecW = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxWrench, 1>;
+
+[[noreturn]] void fail(const std::string& what) {
+  throw std::invalid_argument("MultiContactEstimator: " + what);
+}
+
+ForceDirection toProblem(MultiContactConfig::Direction d) {
+  switch (d) {
+    case MultiContactConfig::Direction::kPush:
+      return ForceDirection::kPush;
+    case MultiContactConfig::Direction::kPull:
+      return ForceDirection::kPull;
+    case MultiContactConfig::Direction::kEither:
+      break;
+  }
+  return ForceDirection::kEither;
+}
+
+// A contact carried from one sample to the next.
+struct Track {
+  int body = -1;
+  int id = -1;
+  Eigen::Vector3d p_B = Eigen::Vector3d::Zero();   // point, body frame
+  Eigen::Vector3d n_B = Eigen::Vector3d::UnitZ();  // outward normal there, body frame
+  Eigen::Vector3d f_W = Eigen::Vector3d::Zero();
+};
+
+// What the estimator knows about problem slot k beyond the problem's own data.
+struct SlotInfo {
+  int id = -1;         // -1: new this sample
+  bool fresh = false;  // its guess comes from the linear split (not a previous solution)
+  // The guess (the fallback when the solver fails), in W.
+  Eigen::Vector3d p_W = Eigen::Vector3d::Zero();
+  Eigen::Vector3d n_W = Eigen::Vector3d::UnitZ();
+  Eigen::Vector3d f_W = Eigen::Vector3d::Zero();
+};
+
+}  // namespace
+
+struct MultiContactEstimator::Impl {
+  const Observer& obs;
+  MultiContactConfig cfg;
+  std::unique_ptr<Solver> solver;
+  const RobotModel& robot;
+  int nv = 0;
+  double threshold = 0.0;
+  BodySurfaces surfaces;
+  detail::BranchAnalysis branch;
+  DistributionProblem prob;
+  int setup_contacts = -1;  // the shape the solver was last set up for
+
+  Eigen::VectorXd weights, thresholds;
+  std::vector<Eigen::VectorXd> x_by_k;  // the unknowns for K contacts, size 5 K (no resizing)
+  std::vector<SlotInfo> info;
+  std::vector<Track> tracks, previous;
+  int num_tracks = 0, num_previous = 0, next_id = 0;
+  std::vector<int> leaf_bodies;
+  std::vector<LineCrossing> crossings;
+  std::vector<int> ranks;
+
+  // Scratch.
+  Eigen::MatrixXd Bw;  // nv x 6 max: W J_k^T per contact
+  MatW N;
+  VecW rhs, wrench;
+  Eigen::LDLT<MatW> ldlt;
+  Eigen::VectorXd target, weighted, r;  // nv, nv, nv + 3 max
+  Eigen::Matrix<double, 6, Eigen::Dynamic> J;
+
+  MultiEstimate out;
+
+  Impl(const Observer& o, const MultiContactConfig& c, std::unique_ptr<Solver> s);
+
+  int numContacts() const { return prob.numContacts(); }
+  Eigen::VectorXd& x() { return x_by_k[prob.numContacts()]; }
+
+  // Adds a slot on `body` (kinematics from the observer). Returns its index or -1 when full.
+  int addSlot(int body, int id);
+  void setBody(int k, int body);
+  void removeSlot(int k);
+  void encodeGuess(int k);
+  // The weighted least-squares split of `target` over the wrenches [n; f] at the bodies' origins
+  // of slots [first, K): into `wrench` (6 per slot).
+  void splitWrenches(int first, const Eigen::VectorXd& target_tau);
+  // Slot k's guess from the wrench w = [n; f] at its body's origin: the line of action crossed
+  // with the body's surface (or a successor's, which then becomes the slot's body). False when
+  // the wrench has no force to speak of.
+  bool guessFromWrench(int k, const Eigen::Matrix<double, 6, 1>& w);
+  // The crossing of the line p_W + t d_W with `body`'s (scope: its successors') meshes that the
+  // force direction selects. Returns the body crossed or -1.
+  int crossSurface(int body, bool successors, const Eigen::Vector3d& p_W,
+                   const Eigen::Vector3d& d_W, Eigen::Vector3d* p_WC, Eigen::Vector3d* n_W);
+  // Solves the current slots; on failure restores the guesses. Returns true when solved.
+  bool solve();
+  void restoreGuesses();
+  // The unweighted leftover tau - sum J^T f into `target`; returns ||W leftover||.
+  double leftover();
+  // Some joint row exceeds its threshold, or the base force the detection threshold.
+  bool exceeds(const Eigen::VectorXd& tau) const;
+  // The wrench [n; f] at `body`'s origin that best explains `target` (J holds the body's
+  // Jacobian afterwards), and whether what it leaves is under the thresholds.
+  Eigen::Matrix<double, 6, 1> fitWrench(int body);
+  bool wrenchExplains(int body);
+  // The body a new candidate goes on when the leftover exceeds the thresholds, or -1.
+  int growthBody();
+  // The line p_W + t d_W crosses body's mesh within 1 mm of p_W.
+  bool onMesh(int body, const Eigen::Vector3d& p_W, const Eigen::Vector3d& d_W);
+  void report(bool solved);
+};
+
+MultiContactEstimator::Impl::Impl(const Observer& o, const MultiContactConfig& c,
+                                  std::unique_ptr<Solver> s)
+    : obs(o),
+      cfg(c),
+      solver(std::move(s)),
+      robot(o.robot()),
+      nv(o.robot().nv()),
+      threshold(o.threshold()),
+      surfaces(o.robot()),
+      branch(o.robot()) {
+  if (!solver) fail("expected a solver, got null (hint: proprio::solvers::makeSolver(name))");
+  if (cfg.max_contacts < 1 || cfg.max_contacts > kMaxContacts)
+    fail("expected max_contacts in [1, " + std::to_string(kMaxContacts) + "], got " +
+         std::to_string(cfg.max_contacts));
+  if (!(cfg.mu > 0.0 && std::isfinite(cfg.mu)))
+    fail("expected mu > 0, got " + std::to_string(cfg.mu));
+  if (!(cfg.regularization >= 0.0 && std::isfinite(cfg.regularization)))
+    fail("expected regularization >= 0, got " + std::to_string(cfg.regularization));
+  if (!(cfg.rank_tolerance > 0.0 && cfg.rank_tolerance < 1.0))
+    fail("expected rank_tolerance in (0, 1), got " + std::to_string(cfg.rank_tolerance));
+  if (!(cfg.base_moment_arm > 0.0 && std::isfinite(cfg.base_moment_arm)))
+    fail("expected base_moment_arm > 0 m, got " + std::to_string(cfg.base_moment_arm));
+  if (cfg.surface_rounds < 1)
+    fail("expected surface_rounds >= 1, got " + std::to_string(cfg.surface_rounds));
+  if (!robot.floating_base) fail("expected a floating-base robot");
+
+  const int dof = robot.dof();
+  const int max = cfg.max_contacts;
+  thresholds = obs.jointThresholds();
+  weights = Eigen::VectorXd::Zero(nv);
+  const double f_thr = std::max(threshold, 1e-9);
+  weights.head<3>().setConstant(1.0 / (f_thr * cfg.base_moment_arm));
+  weights.segment<3>(3).setConstant(1.0 / f_thr);
+  for (int i = 0; i < dof; ++i) weights[6 + i] = 1.0 / std::max(thresholds[i], 1e-6);
+
+  prob.reserve(nv, max);
+  prob.weights() = weights;
+  prob.rho = cfg.regularization * weights.squaredNorm() / nv;
+  for (int k = 0; k < max; ++k) {
+    ContactSlot& slot = prob.contact(k);
+    slot.direction = toProblem(cfg.direction);
+    slot.friction_cone = cfg.friction_cone;
+    slot.mu = cfg.mu;
+  }
+  x_by_k.resize(max + 1);
+  for (int k = 0; k <= max; ++k) x_by_k[k] = Eigen::VectorXd::Zero(kVariablesPerContact * k);
+  info.resize(max);
+  tracks.resize(max);
+  previous.resize(max);
+  leaf_bodies.resize(max);
+  crossings.reserve(kMaxCrossings);
+  ranks.resize(max);
+  Bw = Eigen::MatrixXd::Zero(nv, 6 * max);
+  N.resize(6 * max, 6 * max);
+  rhs.resize(6 * max);
+  wrench.resize(6 * max);
+  target = weighted = Eigen::VectorXd::Zero(nv);
+  r = Eigen::VectorXd::Zero(nv + 3 * max);
+  J = Eigen::Matrix<double, 6, Eigen::Dynamic>::Zero(6, nv);
+  out.contacts.reserve(max);
+
+  // Let the solver see (and refuse) its options now rather than on the first contact.
+  prob.setNumContacts(1);
+  setBody(0, 0);
+  solver->setup(prob, cfg.solver);
+  setup_contacts = 1;
+  prob.setNumContacts(0);
+}
+
+void MultiContactEstimator::Impl::setBody(int k, int body) {
+  ContactSlot& slot = prob.contact(k);
+  slot.body = body;
+  obs.bodyJacobian(body, &slot.J_WL);
+  const Eigen::Isometry3d X = obs.bodyPose(body);
+  slot.p_WLo = X.translation();
+  slot.R_WL = X.linear();
+}
+
+int MultiContactEstimator::Impl::addSlot(int body, int id) {
+  const int k = prob.numContacts();
+  if (k >= cfg.max_contacts) return -1;
+  // Keep the unknowns of the slots already there.
+  const Eigen::VectorXd& from = x_by_k[k];
+  Eigen::VectorXd& to = x_by_k[k + 1];
+  to.head(from.size()) = from;
+  to.tail<kVariablesPerContact>().setZero();
+  prob.setNumContacts(k + 1);
+  setBody(k, body);
+  info[k] = SlotInfo();
+  info[k].id = id;
+  return k;
+}
+
+void MultiContactEstimator::Impl::removeSlot(int k) {
+  const int K = prob.numContacts();
+  const Eigen::VectorXd& from = x_by_k[K];
+  Eigen::VectorXd& to = x_by_k[K - 1];
+  for (int i = 0, j = 0; i < K; ++i) {
+    if (i == k) continue;
+    to.segment<kVariablesPerContact>(DistributionProblem::offset(j)) =
+        from.segment<kVariablesPerContact>(DistributionProblem::offset(i));
+    if (i != j) {
+      prob.contact(j) = prob.contact(i);
+      info[j] = info[i];
+    }
+    ++j;
+  }
+  prob.setNumContacts(K - 1);
+}
+
+void MultiContactEstimator::Impl::encodeGuess(int k) {
+  prob.setChart(k, info[k].p_W, info[k].n_W);
+  prob.encode(k, info[k].p_W, info[k].f_W, &x());
+}
+
+void MultiContactEstimator::Impl::restoreGuesses() {
+  for (int k = 0; k < prob.numContacts(); ++k) encodeGuess(k);
+}
+
+void MultiContactEstimator::Impl::splitWrenches(int first, const Eigen::VectorXd& target_tau) {
+  const int K = prob.numContacts();
+  const int m = 6 * (K - first);
+  for (int k = first; k < K; ++k)
+    Bw.middleCols<6>(6 * (k - first)).noalias() =
+        weights.asDiagonal() * prob.contact(k).J_WL.transpose();
+  weighted = weights.cwiseProduct(target_tau);
+  N.resize(m, m);
+  N.noalias() = Bw.leftCols(m).transpose() * Bw.leftCols(m);
+  rhs.resize(m);
+  rhs.noalias() = Bw.leftCols(m).transpose() * weighted;
+  // A small ridge keeps an underdetermined split (few rows per wrench) at its least norm.
+  const double ridge = 1e-9 * std::max(N.trace() / m, 1e-12);
+  N.diagonal().array() += ridge;
+  ldlt.compute(N);
+  wrench.resize(m);
+  wrench = ldlt.solve(rhs);
+  if (!wrench.allFinite()) wrench.setZero();
+}
+
+int MultiContactEstimator::Impl::crossSurface(int body, bool successors, const Eigen::Vector3d& p_W,
+                                              const Eigen::Vector3d& d_W, Eigen::Vector3d* p_WC,
+                                              Eigen::Vector3d* n_W) {
+  int best_body = -1;
+  double best_key = std::numeric_limits<double>::infinity();
+  for (int b : obs.subtree(body)) {
+    if ((b == body) == successors) continue;
+    const MeshQuery& mesh = obs.meshQuery(b);
+    if (mesh.empty()) continue;
+    const Eigen::Isometry3d X = obs.bodyPose(b);
+    const Eigen::Vector3d p_B = X.linear().transpose() * (p_W - X.translation());
+    const Eigen::Vector3d d_B = X.linear().transpose() * d_W;
+    crossings.clear();
+    mesh.crossLine(p_B, d_B, &crossings);
+    for (const LineCrossing& c : crossings) {
+      double key = 0.0;
+      switch (cfg.direction) {
+        case MultiContactConfig::Direction::kPush:  // enters the body along f: the first entry
+          if (!c.entering) continue;
+          key = c.t;
+          break;
+        case MultiContactConfig::Direction::kPull:  // leaves the body along f: the last exit
+          if (c.entering) continue;
+          key = -c.t;
+          break;
+        case MultiContactConfig::Direction::kEither:  // nearest to the foot of the perpendicular
+          key = std::abs(c.t);
+          break;
+      }
+      if (key < best_key) {
+        best_key = key;
+        best_body = b;
+        *p_WC = X * c.p;
+        *n_W = X.linear() * c.n;
+      }
+    }
+  }
+  return best_body;
+}
+
+bool MultiContactEstimator::Impl::guessFromWrench(int k, const Eigen::Matrix<double, 6, 1>& w) {
+  const Eigen::Vector3d f = w.tail<3>();
+  const double f2 = f.squaredNorm();
+  if (!(f2 > 1e-12) || !w.allFinite()) return false;
+  const Eigen::Vector3d f_hat = f / std::sqrt(f2);
+  Eigen::Vector3d m = w.head<3>();
+  m -= m.dot(f_hat) * f_hat;  // only the moment normal to f is a point force's
+  const int body = prob.contact(k).body;
+  const Eigen::Vector3d p_line = prob.contact(k).p_WLo + f.cross(m) / f2;
+  Eigen::Vector3d p_WC, n_W;
+  int crossed = crossSurface(body, false, p_line, f_hat, &p_WC, &n_W);
+  if (crossed < 0) crossed = crossSurface(body, true, p_line, f_hat, &p_WC, &n_W);
+  if (crossed < 0) {
+    // The line misses: the surface point nearest to it starts the solver.
+    const Eigen::Isometry3d X = obs.bodyPose(body);
+    Eigen::Vector3d p_B, n_B;
+    if (!surfaces.project(body, X.inverse() * p_line, X.linear().transpose() * f_hat, &p_B, &n_B)) {
+      p_B.setZero();
+      n_B = -(X.linear().transpose() * f_hat);
+    }
+    p_WC = X * p_B;
+    n_W = X.linear() * n_B;
+  } else if (crossed != body) {
+    setBody(k, crossed);
+  }
+  info[k].p_W = p_WC;
+  info[k].n_W = n_W;
+  info[k].f_W = f;
+  info[k].fresh = true;
+  encodeGuess(k);
+  return true;
+}
+
+bool MultiContactEstimator::Impl::solve() {
+  const int K = prob.numContacts();
+  if (K == 0) return true;
+  if (K != setup_contacts) {
+    solver->setup(prob, cfg.solver);
+    setup_contacts = K;
+  }
+  prob.clampToBounds(&x());
+  const auto start = Clock::now();
+  const SolveResult res = solveOnSurface(*solver, prob, surfaces, &x(), cfg.surface_rounds);
+  out.solve_seconds += std::chrono::duration<double>(Clock::now() - start).count();
+  out.iterations += res.iterations;
+  out.solver_status = res.status;
+  bool ok = res.status == SolveStatus::kConverged && x().allFinite();
+  for (int k = 0; ok && k < K; ++k)
+    ok = prob.point(x(), k).allFinite() && prob.force(x(), k).allFinite();
+  if (!ok) restoreGuesses();
+  return ok;
+}
+
+double MultiContactEstimator::Impl::leftover() {
+  const int K = prob.numContacts();
+  prob.residuals(x().data(), r.data(), nullptr);
+  if (K == 0) {
+    target = prob.tauDelta();
+    return weights.cwiseProduct(target).norm();
+  }
+  target = r.head(nv).cwiseQuotient(weights);
+  return r.head(nv).norm();
+}
+
+bool MultiContactEstimator::Impl::exceeds(const Eigen::VectorXd& tau) const {
+  return branch.largestExcess(tau, thresholds) >= 0 || tau.segment<3>(3).norm() > threshold;
+}
+
+Eigen::Matrix<double, 6, 1> MultiContactEstimator::Impl::fitWrench(int body) {
+  obs.bodyJacobian(body, &J);
+  Bw.leftCols<6>().noalias() = weights.asDiagonal() * J.transpose();
+  weighted = weights.cwiseProduct(target);
+  Eigen::Matrix<double, 6, 6> N6;
+  N6.noalias() = Bw.leftCols<6>().transpose() * Bw.leftCols<6>();
+  N6.diagonal().array() += 1e-9 * std::max(N6.trace() / 6.0, 1e-12);
+  Eigen::Matrix<double, 6, 1> b;
+  b.noalias() = Bw.leftCols<6>().transpose() * weighted;
+  const Eigen::Matrix<double, 6, 1> w = N6.ldlt().solve(b);
+  return w.allFinite() ? w : Eigen::Matrix<double, 6, 1>::Zero();
+}
+
+bool MultiContactEstimator::Impl::wrenchExplains(int body) {
+  const Eigen::Matrix<double, 6, 1> w = fitWrench(body);
+  weighted.noalias() = J.transpose() * w;
+  weighted = target - weighted;
+  return !exceeds(weighted);
+}
+
+int MultiContactEstimator::Impl::growthBody() {
+  const int K = prob.numContacts();
+  const int j = branch.largestExcess(target, thresholds);
+  if (j >= 0) {
+    const int b = robot.joints[j].child_body;
+    // A contact at or below b whose link alone explains the leftover: a second contact on that
+    // link (not separable: it is reported as such).
+    const std::vector<int>& below = obs.subtree(b);
+    for (int k = 0; k < K; ++k) {
+      const int c = prob.contact(k).body;
+      if (std::find(below.begin(), below.end(), c) != below.end() && wrenchExplains(c)) return c;
+    }
+    return b;
+  }
+  if (target.segment<3>(3).norm() > threshold) {
+    for (int k = 0; k < K; ++k)
+      if (prob.contact(k).body == 0) return -1;
+    return 0;
+  }
+  return -1;
+}
+
+bool MultiContactEstimator::Impl::onMesh(int body, const Eigen::Vector3d& p_W,
+                                         const Eigen::Vector3d& d_W) {
+  const MeshQuery& mesh = obs.meshQuery(body);
+  if (mesh.empty()) return false;
+  const Eigen::Isometry3d X = obs.bodyPose(body);
+  const Eigen::Vector3d p_B = X.linear().transpose() * (p_W - X.translation());
+  crossings.clear();
+  mesh.crossLine(p_B, X.linear().transpose() * d_W, &crossings);
+  for (const LineCrossing& c : crossings)
+    if ((c.p - p_B).norm() <= 1e-3) return true;
+  return false;
+}
+
+void MultiContactEstimator::Impl::report(bool solved) {
+  const int K = prob.numContacts();
+  out.leftover_norm = leftover();
+  out.count = 0;
+  out.contacts.clear();
+  if (K == 0) {
+    out.status = MultiStatus::kNoContact;
+    out.detected = false;
+    num_tracks = 0;
+    return;
+  }
+  prob.contactRanks(x().data(), cfg.rank_tolerance, ranks.data());
+
+  // Ids: a persisting contact keeps its own; a new one takes the id of a contact that ended on
+  // the previous sample on the same body near the same point, else a fresh id.
+  for (int k = 0; k < K; ++k) {
+    if (info[k].id >= 0) continue;
+    const Eigen::Vector3d p_W = prob.point(x(), k);
+    for (int i = 0; i < num_previous && info[k].id < 0; ++i) {
+      const Track& t = previous[i];
+      bool taken = false;
+      for (int o = 0; o < K; ++o) taken = taken || info[o].id == t.id;
+      if (taken || t.body != prob.contact(k).body) continue;
+      if ((obs.bodyPose(t.body) * t.p_B - p_W).norm() < kRematchDistance) info[k].id = t.id;
+    }
+    if (info[k].id < 0) info[k].id = next_id++;
+  }
+
+  bool all_identifiable = true;
+  for (int k = 0; k < K; ++k) {
+    const ContactSlot& slot = prob.contact(k);
+    const Eigen::Vector3d p_W = prob.point(x(), k);
+    const Eigen::Vector3d f_W = prob.force(x(), k);
+    // Tracks carry every solved slot to the next sample (merged or not).
+    Track& t = tracks[k];
+    t.body = slot.body;
+    t.id = info[k].id;
+    t.p_B = slot.R_WL.transpose() * (p_W - slot.p_WLo);
+    t.n_B = slot.R_WL.transpose() * slot.R_WChart.col(2);
+    t.f_W = f_W;
+
+    const bool identifiable = ranks[k] >= kVariablesPerContact;
+    all_identifiable = all_identifiable && identifiable;
+    if (!identifiable) {
+      // Merged with an earlier slot on the same body: already reported.
+      bool merged = false;
+      for (int o = 0; o < k && !merged; ++o)
+        merged = prob.contact(o).body == slot.body && ranks[o] < kVariablesPerContact;
+      if (merged) continue;
+    }
+    ContactEstimate c;
+    c.id = info[k].id;
+    c.body = slot.body;
+    c.identifiable = identifiable;
+    if (identifiable) {
+      c.f_W = f_W;
+      c.p_WC = p_W;
+      c.p_BC = t.p_B;
+      c.n_W = (p_W - slot.p_WLo).cross(f_W);
+      c.point_on_mesh = f_W.norm() > 0.0 && onMesh(slot.body, p_W, f_W.normalized());
+    } else {
+      // The summed wrench of the body's non-identifiable contacts, as the residual determines it:
+      // what the other contacts leave, fitted with one wrench at the body origin.
+      target = prob.tauDelta();
+      for (int o = 0; o < K; ++o) {
+        if (prob.contact(o).body == slot.body && ranks[o] < kVariablesPerContact) continue;
+        const Eigen::Vector3d p = prob.point(x(), o), f = prob.force(x(), o);
+        Eigen::Matrix<double, 6, 1> w;
+        w << (p - prob.contact(o).p_WLo).cross(f), f;
+        target.noalias() -= prob.contact(o).J_WL.transpose() * w;
+      }
+      const Eigen::Matrix<double, 6, 1> w = fitWrench(slot.body);
+      c.n_W = w.head<3>();
+      c.f_W = w.tail<3>();
+      c.p_WC = slot.p_WLo;
+      c.p_BC.setZero();
+      c.point_on_mesh = false;
+    }
+    out.contacts.push_back(c);
+  }
+  num_tracks = K;
+  out.count = static_cast<int>(out.contacts.size());
+  out.detected = out.count > 0;
+  out.status = !solved            ? MultiStatus::kFallback
+               : all_identifiable ? MultiStatus::kSolved
+                                  : MultiStatus::kNotIdentifiable;
+}
+
+MultiContactEstimator::MultiContactEstimator(const Observer& observer,
+                                             const MultiContactConfig& config,
+                                             std::unique_ptr<Solver> solver)
+    : impl_(std::make_unique<Impl>(observer, config, std::move(solver))) {}
+
+MultiContactEstimator::~MultiContactEstimator() = default;
+
+const MultiEstimate& MultiContactEstimator::update(const Estimate& single) {
+  const auto start = Clock::now();
+  Impl& m = *impl_;
+  MultiEstimate& out = m.out;
+  out.t = single.t;
+  out.detected = false;
+  out.count = 0;
+  out.contacts.clear();
+  out.candidates = 0;
+  out.leftover_norm = 0.0;
+  out.solver_status = SolveStatus::kNotRun;
+  out.iterations = 0;
+  out.solve_seconds = 0.0;
+  std::copy(m.tracks.begin(), m.tracks.begin() + m.num_tracks, m.previous.begin());
+  m.num_previous = m.num_tracks;
+  m.prob.setNumContacts(0);
+
+  const auto finish = [&](MultiStatus status) -> const MultiEstimate& {
+    out.status = status;
+    m.num_tracks = 0;
+    out.update_seconds = std::chrono::duration<double>(Clock::now() - start).count();
+    return out;
+  };
+  if (single.residual.size() != m.nv || !single.residual.allFinite())
+    return finish(MultiStatus::kInputRejected);
+  if (m.obs.calibrating()) return finish(MultiStatus::kNoContact);
+  m.branch.setResidual(single.residual, m.thresholds);
+  if (!single.detected && !m.branch.anyExcess()) return finish(MultiStatus::kNoContact);
+  m.prob.tauDelta() = single.residual;
+
+  // Candidates: the contacts of the previous sample (warm start from their solution), then the
+  // leaves of the excess subtree that none of them covers, then the root body when nothing else
+  // explains a detected force.
+  for (int i = 0; i < m.num_previous; ++i) {
+    const Track& t = m.previous[i];
+    const int k = m.addSlot(t.body, t.id);
+    const ContactSlot& slot = m.prob.contact(k);
+    m.info[k].p_W = slot.p_WLo + slot.R_WL * t.p_B;
+    m.info[k].n_W = slot.R_WL * t.n_B;
+    m.info[k].f_W = t.f_W;
+    m.encodeGuess(k);
+  }
+  const int persisted = m.prob.numContacts();
+  const int leaves = m.branch.leaves(m.cfg.max_contacts, m.leaf_bodies.data());
+  for (int i = 0; i < leaves; ++i) {
+    const std::vector<int>& below = m.obs.subtree(m.leaf_bodies[i]);
+    bool covered = false;
+    for (int k = 0; k < persisted && !covered; ++k)
+      covered = std::find(below.begin(), below.end(), m.prob.contact(k).body) != below.end();
+    if (!covered && m.addSlot(m.leaf_bodies[i], -1) < 0) break;
+  }
+  if (m.prob.numContacts() == 0 && single.residual.segment<3>(3).norm() > m.threshold)
+    m.addSlot(0, -1);
+  out.candidates = m.prob.numContacts();
+  if (out.candidates == 0) return finish(MultiStatus::kNoContact);
+
+  // Guesses of the new candidates: the split of what the persisting contacts leave over their
+  // wrenches, each wrench's line of action crossed with the body's surface.
+  if (m.prob.numContacts() > persisted) {
+    m.target = single.residual;
+    for (int k = 0; k < persisted; ++k) {
+      const ContactSlot& slot = m.prob.contact(k);
+      Eigen::Matrix<double, 6, 1> w;
+      w << (m.info[k].p_W - slot.p_WLo).cross(m.info[k].f_W), m.info[k].f_W;
+      m.target.noalias() -= slot.J_WL.transpose() * w;
+    }
+    m.splitWrenches(persisted, m.target);
+    const int K = m.prob.numContacts();
+    Eigen::Matrix<double, 6 * kMaxContacts, 1> split;
+    split.head(6 * (K - persisted)) = m.wrench;
+    for (int k = K - 1; k >= persisted; --k)
+      if (!m.guessFromWrench(k, split.segment<6>(6 * (k - persisted)))) m.removeSlot(k);
+  }
+
+  // Solve, prune the contacts under the detection threshold, grow one when the leftover still
+  // exceeds the thresholds and a slot is free.
+  bool solved = true, grown = false;
+  for (int round = 0; round < 2 * m.cfg.max_contacts + 2 && m.prob.numContacts() > 0; ++round) {
+    solved = m.solve();
+    bool pruned = false;
+    for (int k = m.prob.numContacts() - 1; k >= 0; --k)
+      if (!(m.prob.force(m.x(), k).norm() >= m.threshold)) {
+        m.removeSlot(k);
+        pruned = true;
+      }
+    if (pruned) continue;
+    if (!grown && m.prob.numContacts() < m.cfg.max_contacts) {
+      m.leftover();
+      if (m.exceeds(m.target)) {
+        const int body = m.growthBody();
+        if (body >= 0) {
+          const int k = m.addSlot(body, -1);
+          const Eigen::Matrix<double, 6, 1> w = m.fitWrench(body);
+          grown = true;
+          if (m.guessFromWrench(k, w)) continue;
+          m.removeSlot(k);
+        }
+      }
+    }
+    break;
+  }
+  m.report(solved);
+  out.update_seconds = std::chrono::duration<double>(Clock::now() - start).count();
+  return out;
+}
+
+void MultiContactEstimator::reset() {
+  impl_->num_tracks = impl_->num_previous = 0;
+  impl_->next_id = 0;
+  impl_->prob.setNumContacts(0);
+}
+
+const MultiContactConfig& MultiContactEstimator::config() const { return impl_->cfg; }
+const Solver& MultiContactEstimator::solver() const { return *impl_->solver; }
+
+}  // namespace proprio::mc
