@@ -66,6 +66,7 @@ struct Track {
   Eigen::Vector3d p_B = Eigen::Vector3d::Zero();   // point, body frame
   Eigen::Vector3d n_B = Eigen::Vector3d::UnitZ();  // outward normal there, body frame
   Eigen::Vector3d f_W = Eigen::Vector3d::Zero();
+  bool solved = false;  // from a solver's solution (else a fallback guess: not a warm start)
 };
 
 // What the estimator knows about problem slot k beyond the problem's own data.
@@ -109,6 +110,12 @@ struct MultiContactEstimator::Impl {
   Eigen::VectorXd target, weighted, r;  // nv, nv, nv + 3 max
   Eigen::Matrix<double, 6, Eigen::Dynamic> J;
 
+  std::vector<ContactSlot> kept_slots;
+  std::vector<SlotInfo> kept_info;
+  Eigen::VectorXd kept_x;
+  int kept_contacts = 0;
+  bool kept_solved = false;
+
   MultiEstimate out;
 
   Impl(const Observer& o, const MultiContactConfig& c, std::unique_ptr<Solver> s);
@@ -148,6 +155,10 @@ struct MultiContactEstimator::Impl {
   // The line p_W + t d_W crosses body's mesh within 1 mm of p_W.
   bool onMesh(int body, const Eigen::Vector3d& p_W, const Eigen::Vector3d& d_W);
   void report(bool solved);
+  // Keeps the current slots and unknowns aside (before a growth), and brings them back; restore()
+  // returns whether the kept solution was the solver's.
+  void snapshot(bool solved);
+  bool restore();
 };
 
 MultiContactEstimator::Impl::Impl(const Observer& o, const MultiContactConfig& c,
@@ -210,6 +221,10 @@ MultiContactEstimator::Impl::Impl(const Observer& o, const MultiContactConfig& c
   r = Eigen::VectorXd::Zero(nv + 3 * max);
   J = Eigen::Matrix<double, 6, Eigen::Dynamic>::Zero(6, nv);
   out.contacts.reserve(max);
+  kept_slots.resize(max);
+  for (ContactSlot& slot : kept_slots) slot.J_WL.setZero(6, nv);
+  kept_info.resize(max);
+  kept_x = Eigen::VectorXd::Zero(kVariablesPerContact * max);
 
   // Let the solver see (and refuse) its options now rather than on the first contact.
   prob.setNumContacts(1);
@@ -382,6 +397,26 @@ bool MultiContactEstimator::Impl::solve() {
   return ok;
 }
 
+void MultiContactEstimator::Impl::snapshot(bool solved) {
+  kept_contacts = prob.numContacts();
+  kept_solved = solved;
+  for (int k = 0; k < kept_contacts; ++k) {
+    kept_slots[k] = prob.contact(k);
+    kept_info[k] = info[k];
+  }
+  kept_x.head(kVariablesPerContact * kept_contacts) = x();
+}
+
+bool MultiContactEstimator::Impl::restore() {
+  prob.setNumContacts(kept_contacts);
+  for (int k = 0; k < kept_contacts; ++k) {
+    prob.contact(k) = kept_slots[k];
+    info[k] = kept_info[k];
+  }
+  x() = kept_x.head(kVariablesPerContact * kept_contacts);
+  return kept_solved;
+}
+
 double MultiContactEstimator::Impl::leftover() {
   const int K = prob.numContacts();
   prob.residuals(x().data(), r.data(), nullptr);
@@ -492,6 +527,7 @@ void MultiContactEstimator::Impl::report(bool solved) {
     t.p_B = slot.R_WL.transpose() * (p_W - slot.p_WLo);
     t.n_B = slot.R_WL.transpose() * slot.R_WChart.col(2);
     t.f_W = f_W;
+    t.solved = solved;
 
     const bool identifiable = ranks[k] >= kVariablesPerContact;
     all_identifiable = all_identifiable && identifiable;
@@ -580,8 +616,11 @@ const MultiEstimate& MultiContactEstimator::update(const Estimate& single) {
   // Candidates: the contacts of the previous sample (warm start from their solution), then the
   // leaves of the excess subtree that none of them covers, then the root body when nothing else
   // explains a detected force.
+  // A contact the solver did not solve on the previous sample (a fallback) is no warm start: it
+  // keeps its id, its guess is made afresh below.
   for (int i = 0; i < m.num_previous; ++i) {
     const Track& t = m.previous[i];
+    if (!t.solved) continue;
     const int k = m.addSlot(t.body, t.id);
     const ContactSlot& slot = m.prob.contact(k);
     m.info[k].p_W = slot.p_WLo + slot.R_WL * t.p_B;
@@ -589,14 +628,29 @@ const MultiEstimate& MultiContactEstimator::update(const Estimate& single) {
     m.info[k].f_W = t.f_W;
     m.encodeGuess(k);
   }
-  const int persisted = m.prob.numContacts();
+  // A leaf covers a contact at or below it (a contact on a successor of the leaf's body, found
+  // by the surface query). A contact on an ancestor of a new leaf is no longer behind a leaf: it
+  // moves to the leaf (one contact per leaf; growth brings it back if the leftover asks).
+  int persisted = m.prob.numContacts();
+  for (int i = 0; i < m.num_previous; ++i)
+    if (!m.previous[i].solved) m.addSlot(m.previous[i].body, m.previous[i].id);
   const int leaves = m.branch.leaves(m.cfg.max_contacts, m.leaf_bodies.data());
   for (int i = 0; i < leaves; ++i) {
-    const std::vector<int>& below = m.obs.subtree(m.leaf_bodies[i]);
+    const int leaf = m.leaf_bodies[i];
+    const std::vector<int>& below = m.obs.subtree(leaf);
     bool covered = false;
-    for (int k = 0; k < persisted && !covered; ++k)
+    for (int k = 0; k < m.prob.numContacts() && !covered; ++k)
       covered = std::find(below.begin(), below.end(), m.prob.contact(k).body) != below.end();
-    if (!covered && m.addSlot(m.leaf_bodies[i], -1) < 0) break;
+    if (covered) continue;
+    int inherited = -1;
+    for (int k = m.prob.numContacts() - 1; k >= 0; --k) {
+      const std::vector<int>& under = m.obs.subtree(m.prob.contact(k).body);
+      if (std::find(under.begin(), under.end(), leaf) == under.end()) continue;
+      if (inherited < 0) inherited = m.info[k].id;
+      m.removeSlot(k);
+      if (k < persisted) --persisted;
+    }
+    if (m.addSlot(leaf, inherited) < 0) break;
   }
   if (m.prob.numContacts() == 0 && single.residual.segment<3>(3).norm() > m.threshold)
     m.addSlot(0, -1);
@@ -623,7 +677,8 @@ const MultiEstimate& MultiContactEstimator::update(const Estimate& single) {
 
   // Solve, prune the contacts under the detection threshold, grow one when the leftover still
   // exceeds the thresholds and a slot is free.
-  bool solved = true, grown = false;
+  bool solved = true, grown = false, judging = false;
+  double before = 0.0;
   for (int round = 0; round < 2 * m.cfg.max_contacts + 2 && m.prob.numContacts() > 0; ++round) {
     solved = m.solve();
     bool pruned = false;
@@ -633,15 +688,25 @@ const MultiEstimate& MultiContactEstimator::update(const Estimate& single) {
         pruned = true;
       }
     if (pruned) continue;
+    if (judging) {
+      // A grown contact stays only when it explains at least half of what was left over (a
+      // transient the model cannot explain is not a contact).
+      if (!(m.leftover() < 0.5 * before)) solved = m.restore();
+      break;
+    }
     if (!grown && m.prob.numContacts() < m.cfg.max_contacts) {
-      m.leftover();
+      before = m.leftover();
       if (m.exceeds(m.target)) {
         const int body = m.growthBody();
         if (body >= 0) {
+          m.snapshot(solved);
           const int k = m.addSlot(body, -1);
           const Eigen::Matrix<double, 6, 1> w = m.fitWrench(body);
           grown = true;
-          if (m.guessFromWrench(k, w)) continue;
+          if (m.guessFromWrench(k, w)) {
+            judging = true;
+            continue;
+          }
           m.removeSlot(k);
         }
       }

@@ -97,7 +97,7 @@ struct ContactStats {
 struct RunStats {
   std::vector<ContactStats> contacts;  // per true contact (scenario order)
   int samples = 0, count_ok = 0, fallback = 0, not_identifiable = 0, nan = 0;
-  std::vector<double> update_us;
+  std::vector<double> update_us, solve_us, iterations;
 };
 
 struct SimSetup {
@@ -108,6 +108,10 @@ struct SimSetup {
   const RobotModel* observer_model = nullptr;  // null: the exact model
   double duration = 2.0;
   double settle = 0.3;  // s after a ramp before samples count
+  // Joint thresholds raised by the plant's PD stiffness (ObserverConfig::joint_stiffness, a
+  // deflection of stiffness_deflection): the leg joints, stiff and carrying the robot, see torque
+  // transients of the compliant feet the model cannot explain.
+  bool stiffness_thresholds = false;
 };
 
 SimSetup noiseFree(const RobotModel& robot, bool arms_forward = true) {
@@ -130,7 +134,15 @@ SimSetup noiseFree(const RobotModel& robot, bool arms_forward = true) {
 RunStats run(const RobotModel& robot, const SimSetup& s,
              std::vector<std::pair<double, int>>* counts = nullptr) {
   Plant plant(robot, s.plant);
-  Observer obs(s.observer_model ? *s.observer_model : robot, plant.layout(), s.observer);
+  ObserverConfig oc = s.observer;
+  if (s.stiffness_thresholds)
+    for (const Joint& j : robot.joints)
+      if (!j.isMimic()) oc.joint_stiffness[j.name] = plant.gains()[j.coordinate].kp;
+  Observer obs(s.observer_model ? *s.observer_model : robot, plant.layout(), oc);
+  if (getenv("MC_DEBUG"))
+    for (const Joint& j : robot.joints)
+      if (!j.isMimic())
+        std::printf("%s thr %.3f\n", j.name.c_str(), obs.jointThresholds()[j.coordinate]);
   mc::MultiContactEstimator est(obs, s.multi, solvers::makeSolver(s.solver));
   RunStats st;
   st.contacts.resize(s.plant.contacts.size());
@@ -151,9 +163,29 @@ RunStats run(const RobotModel& robot, const SimSetup& s,
     if (!steady) continue;
     ++st.samples;
     st.count_ok += m.count == static_cast<int>(truth.contacts.size());
+    if (getenv("MC_DEBUG") && (m.count != static_cast<int>(truth.contacts.size()) ||
+                               m.status == mc::MultiStatus::kFallback)) {
+      std::printf("t %.3f count %d cand %d status %s solver %s it %d leftover %.3g:", truth.t,
+                  m.count, m.candidates, mc::toString(m.status), mc::toString(m.solver_status),
+                  m.iterations, m.leftover_norm);
+      for (const auto& c : m.contacts)
+        std::printf(" [%s %.1f N id %d]", robot.bodies[c.body].name.c_str(), c.f_W.norm(), c.id);
+      for (size_t k = 0; k < robot.joints.size(); ++k) {
+        double r = e.residual[6 + robot.joints[k].coordinate];
+        if (std::abs(r) > 0.05 && robot.joints[k].name.find("_hip") +
+                                          robot.joints[k].name.find("knee") +
+                                          robot.joints[k].name.find("ankle") <
+                                      3 * std::string::npos)
+          std::printf(" %s=%.2f", robot.joints[k].name.c_str(), r);
+      }
+      std::printf(" f=%.2f", e.f_W.norm());
+      std::printf("\n");
+    }
     st.fallback += m.status == mc::MultiStatus::kFallback;
     st.not_identifiable += m.status == mc::MultiStatus::kNotIdentifiable;
     st.update_us.push_back(1e6 * m.update_seconds);
+    st.solve_us.push_back(1e6 * m.solve_seconds);
+    st.iterations.push_back(m.iterations);
     std::vector<char> used(m.contacts.size(), 0);
     for (const ContactTruth& c : truth.contacts) {
       ContactStats& cs = st.contacts[c.contact];
@@ -180,9 +212,11 @@ RunStats run(const RobotModel& robot, const SimSetup& s,
 
 void report(const std::string& what, const RobotModel& robot, const SimSetup& s,
             const RunStats& st) {
-  std::printf("%s: %d steady samples, count right %.3f, fallback %d, median update %.1f us\n",
-              what.c_str(), st.samples, st.samples ? double(st.count_ok) / st.samples : 0.0,
-              st.fallback, median(st.update_us));
+  std::printf(
+      "%s: %d steady samples, count right %.3f, fallback %d, median update %.1f us (solve %.1f "
+      "us, %.0f iterations)\n",
+      what.c_str(), st.samples, st.samples ? double(st.count_ok) / st.samples : 0.0, st.fallback,
+      median(st.update_us), median(st.solve_us), median(st.iterations));
   for (size_t i = 0; i < st.contacts.size(); ++i) {
     const ContactStats& c = st.contacts[i];
     std::printf("  %-22s link %.3f  force err %.3f N  found %.3f  point err %.2f mm\n",
