@@ -1,8 +1,7 @@
-# Three simultaneous contacts (issue 9): pushes on the outer side of both elbow links and on the
-# front of the head, in overlapping windows that arrive one by one (1, 2.5, 4 s) and leave one by
-# one (7, 8.5, 10 s); all three act from 4 to 7 s. The elbow pushes point inwards and cancel each
-# other's sideways pull on the robot while both act. No sensor noise, exact model, compliant feet,
-# the paper's posture. Keys: docs/scenario.md.
+# Three simultaneous contacts (issue 9): pushes on both elbow links (the left one from behind, the
+# right one from the front) and on the forehead, in overlapping windows that arrive one by one
+# (1, 2.5, 4 s) and leave one by one (7, 8.5, 10 s); all three act from 4 to 7 s. No sensor noise,
+# exact model, compliant feet, the paper's posture. Keys: docs/scenario.md.
 #
 #   proprio run experiments/three_contacts.yaml --out out/three_contacts
 description: both elbows and the head pushed, arriving and leaving one by one
@@ -32,28 +31,30 @@ simulation:
 sensors:
   noise: none
 
-# Pushes along the inward normal of the link's cover at the point (frame: link, they follow it).
+# Pushes into the link covers (frame: link, they follow the links): 25 N into the back of the left
+# elbow link and the front of the right one, 20 N into the forehead, each with a component along
+# the surface that loads the link's own joint (10 N, 5 N on the head).
 contacts:
   - name: left elbow
     link: l_elbow_link
-    point: [0.00221, 0.03196, -0.04583]
-    force: [0.0, -20.0, 0.0]
+    point: [-0.03196, 0.00195, -0.09583]
+    force: [24.181, -5.254, 10.615]
     frame: link
     start: 1.0
     end: 7.0
     ramp: 0.3
   - name: head
     link: head_link
-    point: [0.1005, -0.0048, 0.1201]   # the forehead
-    force: [-15.0, 0.0, 0.0]
+    point: [0.10049, -0.00478, 0.1201]   # the forehead
+    force: [-17.868, 1.617, -10.155]
     frame: link
     start: 2.5
     end: 8.5
     ramp: 0.3
   - name: right elbow
     link: r_elbow_link
-    point: [-0.00221, -0.03196, -0.04583]
-    force: [0.0, 20.0, 0.0]
+    point: [0.03196, -0.00195, -0.09583]
+    force: [-25.506, -0.034, -8.628]
     frame: link
     start: 4.0
     end: 10.0
@@ -62,7 +63,7 @@ contacts:
 observer:
   threshold: 1.5%
   residual: acceleration
-  isolation: robust      # sideways pushes on a bent arm: the search goes past quiet joints
+  isolation: robust      # the search goes past quiet joints
   rows: chain
   surface: mesh
   selection: push
@@ -70,7 +71,7 @@ observer:
   filter_cutoff: 40
 
 multicontact:
-  solver: ipopt
+  solver: ceres          # Ipopt (solver: ipopt) gives the same estimates here, far slower
   max_contacts: 4
   direction: push
   time_budget_ms: 0

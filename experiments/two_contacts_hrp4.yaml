@@ -1,9 +1,8 @@
 # Two simultaneous 30 N contacts made to look real (issue 9), as experiments/paper_hrp4_arms.yaml:
-# realistic sensor noise, joint friction (3 N m stiction on the elbows, 0.15 N m elsewhere), 5 %
+# realistic sensor noise, joint friction (0.15 N m stiction on every joint), 5 %
 # error in the observer's mass model and a standstill calibration (tare) over the first second.
-# Both elbow links are pushed inwards on their outer side (the right one from 1.5 s, the left one
-# from 3 s, both until 8 s, then the left one alone until 9.5 s): together they squeeze the robot
-# without pushing it over. Keys: docs/scenario.md.
+# The left elbow link is pushed from behind (from 1.5 s), the right one from the front (from 3 s),
+# both until 8 s, then the right one alone until 9.5 s. Keys: docs/scenario.md.
 #
 #   proprio run experiments/two_contacts_hrp4.yaml --out out/two_contacts_hrp4
 description: two 30 N pushes at once, realistic noise, friction, 5 % mass error, tare
@@ -31,26 +30,26 @@ simulation:
   feet: compliant
   joint_friction:
     "*": {coulomb: 0.1, static: 0.15, viscous: 0.05}
-    r_elbow: {coulomb: 2.0, static: 3.0, viscous: 0.3}
-    l_elbow: {coulomb: 2.0, static: 3.0, viscous: 0.3}
   model_error: 5      # percent, in the observer's model only
 
 sensors:
   noise: realistic
 
+# Pushes of 30 N into the covers (27 N into the surface, 13 N along it, loading the elbow joint;
+# frame: link, they follow the links): the back of the left elbow link, the front of the right one.
 contacts:
-  - name: right elbow
-    link: r_elbow_link
-    point: [-0.00221, -0.03196, -0.04583]
-    force: [0.0, 30.0, 0.0]
+  - name: left elbow
+    link: l_elbow_link
+    point: [-0.03196, 0.00195, -0.09583]
+    force: [25.968, -6.258, 13.58]
     frame: link
     start: 1.5
     end: 8.0
     ramp: 0.5
-  - name: left elbow
-    link: l_elbow_link
-    point: [0.00221, 0.03196, -0.04583]
-    force: [0.0, -30.0, 0.0]
+  - name: right elbow
+    link: r_elbow_link
+    point: [0.03196, -0.00195, -0.09583]
+    force: [-27.691, -0.616, -11.436]
     frame: link
     start: 3.0
     end: 9.5
@@ -66,12 +65,12 @@ observer:
   release_ratio: 0.8     # hysteresis against noise
   debounce: 2
   joint_threshold: 0.8   # N m, above friction, noise and the torque bias (0.2 N m std)
-  joint_friction: {r_elbow: 3.0, l_elbow: 3.0}   # N m, identified static friction
   tare: 1.0              # s standing still before the first push: calibrates the model's offset
 
 multicontact:
-  solver: ipopt
+  solver: ceres          # Ipopt (solver: ipopt) gives the same estimates here, far slower
   max_contacts: 4
   direction: push
-  friction_cone: true    # a hand pushing on a cover: inside a cone of mu 0.7
-  mu: 0.7
+  # Noise and model error: a stronger force regularization keeps the near-degenerate directions
+  # of the stacked problem from fitting the noise.
+  regularization: 1.0e-3

@@ -63,7 +63,7 @@ observer:
 estimators: [single, multi]
 
 multicontact:
-  solver: ipopt
+  solver: ceres          # Ipopt (solver: ipopt) gives the same estimates here, far slower
   max_contacts: 4
   direction: pull
   time_budget_ms: 0      # no time budget: estimates_multi.csv reproduces bit for bit

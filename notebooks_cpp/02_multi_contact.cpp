@@ -5,7 +5,7 @@
 // 3.5 s. The paper's single-contact observer sees only the sum of the two; the multi-contact
 // estimator (method.md section 6) reads the same residual, finds the branches of the tree that
 // carry excess torque and distributes the residual over one contact per branch with a solver
-// (Ipopt here). Both run on the same sensor stream; it writes `report.md` into the folder given on
+// (Ceres here). Both run on the same sensor stream; it writes `report.md` into the folder given on
 // the command line.
 //
 //     ./build/notebooks_cpp/02_multi_contact out/multi_contact
@@ -88,7 +88,7 @@ int main(int argc, char** argv) {
   multi_config.direction = proprio::mc::MultiContactConfig::Direction::kPull;
   multi_config.solver.time_budget_ms = 0.0;
   proprio::mc::MultiContactEstimator multi(observer, multi_config,
-                                           proprio::solvers::makeSolver("ipopt"));
+                                           proprio::solvers::makeSolver("ceres"));
   report << "## 2. The estimators\n\nObserver threshold " << observer.threshold()
          << " N; multi-contact estimator with solver `" << multi.solver().name() << "`, at most "
          << multi_config.max_contacts << " contacts, pulling forces.\n\n";

@@ -237,9 +237,9 @@ class Parser {
   void parseMultiContact(const YAML::Node& n) {
     const std::string path = "multicontact";
     const std::vector<std::string> solvers = solvers::registeredSolvers();
-    std::vector<std::string> known{"solver",    "max_contacts",  "friction_cone",
-                                   "mu",        "direction",     "max_iterations",
-                                   "tolerance", "time_budget_ms"};
+    std::vector<std::string> known{"solver",        "max_contacts",   "friction_cone",  "mu",
+                                   "direction",     "regularization", "max_iterations", "tolerance",
+                                   "time_budget_ms"};
     known.insert(known.end(), solvers.begin(), solvers.end());
     checkKeys(n, path, known);
     ScenarioMultiContact& m = sc_->multicontact;
@@ -265,6 +265,8 @@ class Parser {
     if (n["mu"]) m.mu = positive(n["mu"], path + ".mu", " (friction coefficient)");
     if (n["direction"])
       m.direction = choice(n["direction"], path + ".direction", {"push", "pull", "either"});
+    if (n["regularization"])
+      m.regularization = nonNegative(n["regularization"], path + ".regularization", "");
     if (n["max_iterations"]) m.max_iterations = count("max_iterations", 1, 100000);
     if (n["tolerance"]) m.tolerance = positive(n["tolerance"], path + ".tolerance", "");
     if (n["time_budget_ms"])
@@ -783,6 +785,7 @@ mc::MultiContactConfig toMultiContactConfig(const Scenario& sc) {
   if (m.max_contacts) c.max_contacts = *m.max_contacts;
   if (m.friction_cone) c.friction_cone = *m.friction_cone;
   if (m.mu) c.mu = *m.mu;
+  if (m.regularization) c.regularization = *m.regularization;
   if (m.max_iterations) c.solver.max_iterations = *m.max_iterations;
   if (m.tolerance) c.solver.tolerance = *m.tolerance;
   if (m.time_budget_ms) c.solver.time_budget_ms = *m.time_budget_ms;

@@ -260,7 +260,7 @@ TEST_F(MultiRun, MetricsAndSummaryPutSingleAndMultiSideBySide) {
   ASSERT_TRUE(root.contains("multi"));
   const nlohmann::json& multi = root["multi"];
   EXPECT_EQ(multi["estimates"].get<std::string>(), "estimates_multi.csv");
-  EXPECT_EQ(multi["config"]["solver"].get<std::string>(), "ipopt");
+  EXPECT_EQ(multi["config"]["solver"].get<std::string>(), "ceres");
   EXPECT_EQ(multi["config"]["direction"].get<std::string>(), "pull");
   EXPECT_GT(multi["metrics"]["solve_time_s"]["count"].get<int>(), 1000);
   // The single observer is still there, as without multi-contact.
@@ -279,10 +279,10 @@ TEST_F(MultiRun, MetricsAndSummaryPutSingleAndMultiSideBySide) {
   EXPECT_GT(multi_worst, single_worst);
 
   ASSERT_TRUE(result_->multi.has_value());
-  EXPECT_EQ(result_->multi->solver, "ipopt");
+  EXPECT_EQ(result_->multi->solver, "ceres");
   EXPECT_NE(summary_->find("single: link%"), std::string::npos) << *summary_;
   EXPECT_NE(summary_->find("multi:  link%"), std::string::npos) << *summary_;
-  EXPECT_NE(summary_->find("multi-contact (solver ipopt"), std::string::npos) << *summary_;
+  EXPECT_NE(summary_->find("multi-contact (solver ceres"), std::string::npos) << *summary_;
   for (const char* name : {"left elbow", "right elbow"})
     EXPECT_NE(summary_->find(name), std::string::npos) << name;
 }

@@ -296,7 +296,7 @@ TEST(Scenario, EstimatorsAndMultiContactDefaults) {
   Scenario sc = parse(kGood);
   EXPECT_TRUE(sc.estimators.single);
   EXPECT_TRUE(sc.estimators.multi);
-  EXPECT_EQ(sc.multicontact.solver, "ipopt");
+  EXPECT_EQ(sc.multicontact.solver, "ceres");
   const mc::MultiContactConfig c = toMultiContactConfig(sc);
   const mc::MultiContactConfig defaults;
   EXPECT_EQ(c.max_contacts, defaults.max_contacts);
@@ -306,7 +306,7 @@ TEST(Scenario, EstimatorsAndMultiContactDefaults) {
   // observer's default selection is pull.
   EXPECT_EQ(c.direction, mc::MultiContactConfig::Direction::kPull);
   int line = 0;
-  Scenario push = parse(withTail("multicontact: {solver: ceres}\n", &line));
+  Scenario push = parse(withTail("multicontact: {solver: ipopt}\n", &line));
   push.variants[0].observer.selection = "push";
   EXPECT_EQ(toMultiContactConfig(push).direction, mc::MultiContactConfig::Direction::kPush);
   push.variants[0].observer.selection = "nearest";
@@ -322,6 +322,7 @@ multicontact:
   friction_cone: true
   mu: 0.5
   direction: either
+  regularization: 1e-3
   max_iterations: 80
   tolerance: 1e-9
   time_budget_ms: 2.5
@@ -338,6 +339,7 @@ multicontact:
   EXPECT_TRUE(c.friction_cone);
   EXPECT_DOUBLE_EQ(c.mu, 0.5);
   EXPECT_EQ(c.direction, mc::MultiContactConfig::Direction::kEither);
+  EXPECT_DOUBLE_EQ(c.regularization, 1e-3);
   EXPECT_EQ(c.solver.max_iterations, 80);
   EXPECT_DOUBLE_EQ(c.solver.tolerance, 1e-9);
   EXPECT_DOUBLE_EQ(c.solver.time_budget_ms, 2.5);

@@ -125,11 +125,14 @@ struct ScenarioEstimators {
 
 /// `multicontact:` keys; unset keys keep MultiContactConfig's and SolverOptions' defaults.
 struct ScenarioMultiContact {
-  std::string solver = "ipopt";  ///< a registered solver (proprio/solvers/registry.h)
+  /// A registered solver (proprio/solvers/registry.h). Ceres by default: on these problems it
+  /// reaches Ipopt's optimum (tests/multicontact) in a fraction of the time.
+  std::string solver = "ceres";
   std::optional<int> max_contacts;
   std::optional<bool> friction_cone;
   std::optional<double> mu;
   std::optional<std::string> direction;  ///< push | pull | either
+  std::optional<double> regularization;  ///< rho, relative to the row weights
   std::optional<int> max_iterations;
   std::optional<double> tolerance;
   std::optional<double> time_budget_ms;
