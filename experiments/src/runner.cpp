@@ -93,7 +93,7 @@ std::string multiLines(const RobotModel& robot, const mc::MultiEstimate& e) {
   }
   if (e.count == 0) {
     head(-1);
-    lines += ",,,,,,,,,,,,,";
+    lines += ",,,,,,,,,,,,";  // link .. identifiable empty
     lines += mc::toString(e.status);
     lines += '\n';
   }
