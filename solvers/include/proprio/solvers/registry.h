@@ -1,8 +1,9 @@
 #pragma once
 /// @file
 /// Solvers by name. The built-in ones ("ipopt", "ceres") are registered by the proprio::solvers
-/// library; a researcher's solver registers with one call (see notebooks_cpp/03_adding_a_solver.cpp)
-/// and is then selectable from a scenario (`multicontact.solver: NAME`).
+/// library; a researcher's solver registers with one call (see
+/// notebooks_cpp/03_adding_a_solver.cpp) and is then selectable from a scenario
+/// (`multicontact.solver: NAME`).
 
 #include <functional>
 #include <memory>
