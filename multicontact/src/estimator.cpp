@@ -73,6 +73,9 @@ struct Track {
 struct SlotInfo {
   int id = -1;         // -1: new this sample
   bool fresh = false;  // its guess comes from the linear split (not a previous solution)
+  // The leftover is a wrench on this contact's body that its point force cannot explain: a
+  // second contact on the same link (reported not identifiable, with the summed wrench).
+  bool shared = false;
   // The guess (the fallback when the solver fails), in W.
   Eigen::Vector3d p_W = Eigen::Vector3d::Zero();
   Eigen::Vector3d n_W = Eigen::Vector3d::UnitZ();
@@ -529,13 +532,14 @@ void MultiContactEstimator::Impl::report(bool solved) {
     t.f_W = f_W;
     t.solved = solved;
 
-    const bool identifiable = ranks[k] >= kVariablesPerContact;
+    const bool identifiable = ranks[k] >= kVariablesPerContact && !info[k].shared;
     all_identifiable = all_identifiable && identifiable;
     if (!identifiable) {
       // Merged with an earlier slot on the same body: already reported.
       bool merged = false;
       for (int o = 0; o < k && !merged; ++o)
-        merged = prob.contact(o).body == slot.body && ranks[o] < kVariablesPerContact;
+        merged = prob.contact(o).body == slot.body &&
+                 (ranks[o] < kVariablesPerContact || info[o].shared);
       if (merged) continue;
     }
     ContactEstimate c;
@@ -553,7 +557,9 @@ void MultiContactEstimator::Impl::report(bool solved) {
       // what the other contacts leave, fitted with one wrench at the body origin.
       target = prob.tauDelta();
       for (int o = 0; o < K; ++o) {
-        if (prob.contact(o).body == slot.body && ranks[o] < kVariablesPerContact) continue;
+        if (prob.contact(o).body == slot.body &&
+            (ranks[o] < kVariablesPerContact || info[o].shared))
+          continue;
         const Eigen::Vector3d p = prob.point(x(), o), f = prob.force(x(), o);
         Eigen::Matrix<double, 6, 1> w;
         w << (p - prob.contact(o).p_WLo).cross(f), f;
@@ -698,6 +704,13 @@ const MultiEstimate& MultiContactEstimator::update(const Estimate& single) {
       before = m.leftover();
       if (m.exceeds(m.target)) {
         const int body = m.growthBody();
+        bool on_a_contact = false;
+        for (int k = 0; k < m.prob.numContacts(); ++k)
+          if (m.prob.contact(k).body == body && m.wrenchExplains(body)) {
+            m.info[k].shared = true;
+            on_a_contact = true;
+          }
+        if (on_a_contact) break;  // not separable: no second point to solve for
         if (body >= 0) {
           m.snapshot(solved);
           const int k = m.addSlot(body, -1);

@@ -298,5 +298,181 @@ TEST(MultiContactSim, ThreeContacts) {
   expectPerContact(st, 0.95, 1.0, 0.95, 1e-2);
 }
 
+// Realistic sensor noise, joint friction everywhere ("*" of experiments/paper_hrp4_arms.yaml),
+// the observer on a model with 5 % mass error and a 1 s standstill tare, two 30 N pushes on the
+// elbows (arms forward, compliant feet).
+TEST(MultiContactSim, RealisticNoiseFrictionMassErrorTare) {
+  const RobotModel& robot = ownRobot();
+  static const RobotModel perturbed = perturbModel(robot, 5.0, 7);
+  SimSetup s;
+  s.plant.noise = NoiseConfig::realistic();
+  s.plant.seed = 3;
+  s.plant.feet = PlantConfig::Feet::kCompliant;
+  s.plant.posture = armsForward();
+  for (const Joint& j : robot.joints)
+    if (!j.isMimic()) s.plant.joint_friction[j.name] = JointFriction{0.1, 0.05, 0.15};
+  s.plant.contacts = {pushOn(robot, "l_elbow_link", {-1, 0, 0}, {-1, 0, -0.6}, 27.0, 13.0, 1.3),
+                      pushOn(robot, "r_elbow_link", {1, 0, 0}, {1, 0, -0.6}, 27.0, 13.0, 1.3)};
+  s.observer.isolation = ObserverConfig::Isolation::kRobust;
+  s.observer.selection = ObserverConfig::Selection::kPush;
+  s.observer.joint_threshold = 0.8;  // N m, above friction, noise and torque bias
+  s.observer.release_ratio = 0.8;
+  s.observer.debounce = 2;
+  s.observer.tare_time = 1.0;
+  s.observer_model = &perturbed;
+  s.duration = 3.3;
+  // Noise and model error: a stronger force regularization keeps the near-degenerate directions
+  // of the stacked problem from fitting noise (1e-6, the noise-free default, falls back to the
+  // linear guess on about 10 % of the samples here).
+  s.multi.regularization = 1e-3;
+  const RunStats st = run(robot, s);
+  report("own, realistic noise, friction, 5 % mass error, tare", robot, s, st);
+  expectPerContact(st, 0.90, 3.0, 0.0, 3e-2);
+}
+
+// One contact through the multi-contact estimator and the single observer on the same stream:
+// the same link and the same force.
+TEST(MultiContactSim, SingleContactAgreesWithTheSingleObserver) {
+  const RobotModel& robot = ownRobot();
+  for (const char* link : {"r_elbow_link", "l_shoulder_yaw_link", "head_link"}) {
+    SimSetup s = noiseFree(robot);
+    const Eigen::Vector3d dir = std::string(link) == "l_shoulder_yaw_link"
+                                    ? Eigen::Vector3d(-1, 0, 0)
+                                    : Eigen::Vector3d(1, 0, 0);
+    s.plant.contacts = {pushOn(robot, link, dir, Eigen::Vector3d(dir.x(), 0, -0.5), 25.0, 8.0)};
+    Plant plant(robot, s.plant);
+    Observer obs(robot, plant.layout(), s.observer);
+    mc::MultiContactEstimator est(obs, s.multi, solvers::makeSolver("ceres"));
+    SensorFrame frame;
+    int detected = 0, same_link = 0;
+    std::vector<double> df;
+    while (plant.time() < 1.5) {
+      plant.step(&frame, nullptr);
+      const Estimate& e = obs.update(frame);
+      const mc::MultiEstimate& m = est.update(e);
+      if (!e.detected || e.status != EstimateStatus::kContact) continue;
+      ++detected;
+      if (m.count != 1 || m.contacts[0].body != e.body) continue;
+      ++same_link;
+      df.push_back((m.contacts[0].f_W - e.f_W).norm());
+    }
+    std::sort(df.begin(), df.end());
+    std::printf(
+        "single contact on %s: %d detected, same link %.3f, |f_multi - f_single| median "
+        "%.4f N, 95th %.4f N\n",
+        link, detected, detected ? double(same_link) / detected : 0.0, median(df),
+        df.empty() ? 1e9 : df[df.size() * 95 / 100]);
+    EXPECT_GT(detected, 150);
+    EXPECT_GE(same_link, 0.99 * detected);
+    EXPECT_LE(median(df), 0.1);
+  }
+}
+
+// Contacts that arrive and leave one by one (overlapping windows): the estimated count changes
+// within 3 samples of each true threshold crossing and equals the true count elsewhere.
+TEST(MultiContactSim, ArrivalsAndDepartures) {
+  const RobotModel& robot = ownRobot();
+  SimSetup s = noiseFree(robot);
+  s.plant.contacts = {
+      pushOn(robot, "l_elbow_link", {-1, 0, 0}, {-1, 0, -0.6}, 25.0, 10.0, 0.3, 2.1),
+      pushOn(robot, "r_elbow_link", {1, 0, 0}, {1, 0, -0.6}, 25.0, 10.0, 0.7, 2.5),
+      pushOn(robot, "head_link", {1, 0, 0}, {1, 0, 0.3}, 20.0, 5.0, 1.1, 1.7)};
+  Plant plant(robot, s.plant);
+  Observer obs(robot, plant.layout(), s.observer);
+  mc::MultiContactEstimator est(obs, s.multi, solvers::makeSolver("ceres"));
+  SensorFrame frame;
+  TruthFrame truth;
+  std::vector<int> count, truth_count;
+  while (plant.time() < 2.8) {
+    plant.step(&frame, &truth);
+    count.push_back(est.update(obs.update(frame)).count);
+    int n = 0;
+    for (const ContactTruth& c : truth.contacts) n += c.f_W.norm() > obs.threshold();
+    truth_count.push_back(n);
+  }
+  int crossings = 0, caught = 0, agree = 0, away = 0;
+  const int n = static_cast<int>(count.size());
+  for (int i = 1; i < n; ++i) {
+    bool near = false;
+    for (int j = std::max(1, i - 5); j <= std::min(n - 1, i + 5); ++j)
+      near = near || truth_count[j] != truth_count[j - 1];
+    if (!near) {
+      ++away;
+      agree += count[i] == truth_count[i];
+    }
+    if (truth_count[i] == truth_count[i - 1]) continue;
+    ++crossings;
+    bool changed = false;
+    for (int j = std::max(1, i - 3); j <= std::min(n - 1, i + 3); ++j)
+      changed = changed || count[j] != count[j - 1];
+    caught += changed;
+    if (!changed)
+      std::printf("  crossing at sample %d (true count %d -> %d) missed\n", i, truth_count[i - 1],
+                  truth_count[i]);
+  }
+  std::printf(
+      "arrivals and departures: %d crossings, %d caught within 3 samples; count right on "
+      "%d of %d samples away from them\n",
+      crossings, caught, agree, away);
+  EXPECT_EQ(crossings, 6);
+  EXPECT_EQ(caught, crossings);
+  EXPECT_GE(agree, 0.99 * away);
+}
+
+// Two pushes on one link: not separable from joint torques. Reported as one contact on that link,
+// not identifiable, with the summed wrench right and no point claimed.
+TEST(MultiContactSim, TwoContactsOnOneLinkAreNotIdentifiable) {
+  const RobotModel& robot = ownRobot();
+  SimSetup s = noiseFree(robot);
+  s.plant.contacts = {pushOn(robot, "r_elbow_link", {1, 0, 0}, {1, 0, -0.6}, 20.0, 8.0),
+                      pushOn(robot, "r_elbow_link", {0, -1, 0}, {0, -1, -0.2}, 20.0, -8.0)};
+  Plant plant(robot, s.plant);
+  Observer obs(robot, plant.layout(), s.observer);
+  mc::MultiContactEstimator est(obs, s.multi, solvers::makeSolver("ceres"));
+  SensorFrame frame;
+  TruthFrame truth;
+  int steady = 0, flagged = 0, claimed = 0;
+  std::vector<double> f_err, n_err;
+  double f_sum = 0.0;
+  while (plant.time() < 1.5) {
+    plant.step(&frame, &truth);
+    const mc::MultiEstimate& m = est.update(obs.update(frame));
+    if (truth.t < 0.8) continue;
+    ++steady;
+    if (getenv("MC_DEBUG")) {
+      std::printf("t %.3f count %d cand %d %s %s it %d lo %.3g:", truth.t, m.count, m.candidates,
+                  mc::toString(m.status), mc::toString(m.solver_status), m.iterations,
+                  m.leftover_norm);
+      for (const auto& c : m.contacts)
+        std::printf(" [%s %.1f N id %d ident %d]", robot.bodies[c.body].name.c_str(), c.f_W.norm(),
+                    c.id, c.identifiable);
+      std::printf("\n");
+    }
+    const int body = truth.contacts[0].body;
+    const Eigen::Isometry3d X = obs.bodyPose(body);
+    Eigen::Vector3d f = Eigen::Vector3d::Zero(), n = Eigen::Vector3d::Zero();
+    for (const ContactTruth& c : truth.contacts) {
+      f += c.f_W;
+      n += (c.p_WC - X.translation()).cross(c.f_W);
+    }
+    f_sum = f.norm();
+    for (const mc::ContactEstimate& c : m.contacts) {
+      claimed += c.identifiable && c.point_on_mesh;
+      if (c.body != body || c.identifiable) continue;
+      ++flagged;
+      f_err.push_back((c.f_W - f).norm());
+      n_err.push_back((c.n_W - n).norm());
+    }
+  }
+  std::printf(
+      "two contacts on r_elbow_link: %d steady samples, not identifiable on %d, points "
+      "claimed %d, summed force %.1f N error %.3f N, moment error %.4f N m\n",
+      steady, flagged, claimed, f_sum, median(f_err), median(n_err));
+  EXPECT_GE(flagged, 0.95 * steady);
+  EXPECT_EQ(claimed, 0);
+  EXPECT_LE(median(f_err), 0.5);
+  EXPECT_LE(median(n_err), 0.05);
+}
+
 }  // namespace
 }  // namespace proprio

@@ -1,0 +1,126 @@
+// MultiContactEstimator::update on the project's 37-DoF humanoid, by solver and number of
+// simultaneous contacts: BM_MultiContactUpdate/<solver>/<contacts>. The stream: 25 N pushes on
+// both elbows (and the head for 3 contacts) in the paper's arms-forward posture, 200 Hz,
+// realistic sensor noise, welded feet, exact model; the estimator runs on the observer's
+// estimate of each sample of the steady part (every sample different: noise). Only the
+// estimator's update is timed (manual time); the observer's update runs between timings.
+// Counters: the median and the 99th percentile of the update time (us), the mean contact count,
+// the fraction of samples with the solver's answer (not the fallback).
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <chrono>
+#include <string>
+#include <vector>
+
+#include "proprio/core/observer.h"
+#include "proprio/core/plant.h"
+#include "proprio/core/urdf_loader.h"
+#include "proprio/multicontact/estimator.h"
+#include "proprio/solvers/registry.h"
+
+namespace {
+
+struct Stream {
+  proprio::RobotModel robot;
+  proprio::SensorLayout layout;
+  std::vector<proprio::SensorFrame> frames;  // 2 s, contacts on from 0.2 s
+};
+
+proprio::ExternalForce push(const std::string& link, const Eigen::Vector3d& p_L,
+                            const Eigen::Vector3d& f_L) {
+  proprio::ExternalForce f;
+  f.link = link;
+  f.p_L = p_L;
+  f.f = f_L;
+  f.in_link_frame = true;
+  f.start = 0.2;
+  f.ramp = 0.2;
+  return f;
+}
+
+const Stream& stream(int contacts) {
+  static std::vector<Stream> streams(4);
+  Stream& s = streams[contacts];
+  if (!s.frames.empty()) return s;
+  s.robot = proprio::loadUrdf(std::string(PROPRIO_MODELS_DIR) +
+                              "/proprio_humanoid/urdf/proprio_humanoid.urdf");
+  proprio::PlantConfig config;
+  config.noise = proprio::NoiseConfig::realistic();
+  config.feet = proprio::PlantConfig::Feet::kWelded;
+  config.posture = {{"r_hip_pitch", -0.3},
+                    {"r_knee", 0.6},
+                    {"r_ankle_pitch", -0.3},
+                    {"l_hip_pitch", -0.3},
+                    {"l_knee", 0.6},
+                    {"l_ankle_pitch", -0.3},
+                    {"r_shoulder_pitch", -0.5},
+                    {"l_shoulder_pitch", -0.5},
+                    {"r_shoulder_roll", -0.2},
+                    {"l_shoulder_roll", 0.2},
+                    {"r_elbow", -0.5},
+                    {"l_elbow", -0.5}};
+  // Front faces of the elbow link covers (as bench_observer.cpp's point), pushed back with a
+  // sideways part; the head pushed from the front.
+  config.contacts = {push("r_elbow_link", {0.036, 0.0, -0.08}, {-25.0, 0.0, 8.0}),
+                     push("l_elbow_link", {0.036, 0.0, -0.08}, {-25.0, 0.0, -8.0})};
+  if (contacts >= 3) config.contacts.push_back(push("head_link", {0.09, 0.0, 0.05}, {-20, 3, 0}));
+  proprio::Plant plant(s.robot, config);
+  s.layout = plant.layout();
+  plant.run(2.0, &s.frames, nullptr);
+  return s;
+}
+
+void BM_MultiContactUpdate(benchmark::State& state, const std::string& solver, int contacts) {
+  const Stream& s = stream(contacts);
+  proprio::ObserverConfig oc;
+  oc.isolation = proprio::ObserverConfig::Isolation::kRobust;
+  oc.selection = proprio::ObserverConfig::Selection::kPush;
+  oc.joint_threshold = 0.8;  // N m: above the realistic torque noise and bias
+  proprio::Observer observer(s.robot, s.layout, oc);
+  proprio::mc::MultiContactEstimator est(observer, {}, proprio::solvers::makeSolver(solver));
+  const size_t first = s.frames.size() / 2;  // steady from here
+  for (size_t i = 0; i < first; ++i) est.update(observer.update(s.frames[i]));
+  std::vector<double> us;
+  us.reserve(1 << 16);
+  double count = 0, solved = 0;
+  size_t i = first;
+  for (auto _ : state) {
+    const proprio::Estimate& e = observer.update(s.frames[i]);
+    const auto t0 = std::chrono::steady_clock::now();
+    const proprio::mc::MultiEstimate& m = est.update(e);
+    const double dt = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    state.SetIterationTime(dt);
+    if (us.size() < us.capacity()) us.push_back(1e6 * dt);
+    count += m.count;
+    solved += m.status != proprio::mc::MultiStatus::kFallback;
+    // At the end of the stream, start again: both forget, and re-live the ramp (untimed).
+    if (++i == s.frames.size()) {
+      observer.reset();
+      est.reset();
+      for (size_t j = 0; j < first; ++j) est.update(observer.update(s.frames[j]));
+      i = first;
+    }
+  }
+  std::sort(us.begin(), us.end());
+  const double n = static_cast<double>(state.iterations());
+  state.counters["median_us"] = us.empty() ? 0.0 : us[us.size() / 2];
+  state.counters["p99_us"] = us.empty() ? 0.0 : us[std::min(us.size() - 1, us.size() * 99 / 100)];
+  state.counters["contacts"] = count / n;
+  state.counters["solved"] = solved / n;
+}
+
+BENCHMARK_CAPTURE(BM_MultiContactUpdate, ceres / 2, std::string("ceres"), 2)
+    ->UseManualTime()
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_MultiContactUpdate, ceres / 3, std::string("ceres"), 3)
+    ->UseManualTime()
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_MultiContactUpdate, ipopt / 2, std::string("ipopt"), 2)
+    ->UseManualTime()
+    ->Unit(benchmark::kMicrosecond);
+BENCHMARK_CAPTURE(BM_MultiContactUpdate, ipopt / 3, std::string("ipopt"), 3)
+    ->UseManualTime()
+    ->Unit(benchmark::kMicrosecond);
+
+}  // namespace
