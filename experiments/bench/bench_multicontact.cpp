@@ -1,8 +1,8 @@
 // MultiContactEstimator::update on the project's 37-DoF humanoid, by solver and number of
 // simultaneous contacts: BM_MultiContactUpdate/<solver>/<contacts>. The stream: 25 N pushes on
 // both elbows (and the head for 3 contacts) in the paper's arms-forward posture, 200 Hz,
-// realistic sensor noise, welded feet, exact model; the estimator runs on the observer's
-// estimate of each sample of the steady part (every sample different: noise). Only the
+// realistic sensor noise, welded feet, exact model, a 1 s tare; the estimator runs on the
+// observer's estimate of each sample of the steady part (every sample different: noise). Only the
 // estimator's update is timed (manual time); the observer's update runs between timings.
 // Counters: the median and the 99th percentile of the update time (us), the mean contact count,
 // the fraction of samples with the solver's answer (not the fallback).
@@ -24,7 +24,7 @@ namespace {
 struct Stream {
   proprio::RobotModel robot;
   proprio::SensorLayout layout;
-  std::vector<proprio::SensorFrame> frames;  // 2 s, contacts on from 0.2 s
+  std::vector<proprio::SensorFrame> frames;  // 3 s: 1 s standstill (tare), contacts from 1.3 s
 };
 
 proprio::ExternalForce push(const std::string& link, const Eigen::Vector3d& p_L,
@@ -34,7 +34,7 @@ proprio::ExternalForce push(const std::string& link, const Eigen::Vector3d& p_L,
   f.p_L = p_L;
   f.f = f_L;
   f.in_link_frame = true;
-  f.start = 0.2;
+  f.start = 1.3;
   f.ramp = 0.2;
   return f;
 }
@@ -67,7 +67,7 @@ const Stream& stream(int contacts) {
   if (contacts >= 3) config.contacts.push_back(push("head_link", {0.09, 0.0, 0.05}, {-20, 3, 0}));
   proprio::Plant plant(s.robot, config);
   s.layout = plant.layout();
-  plant.run(2.0, &s.frames, nullptr);
+  plant.run(3.0, &s.frames, nullptr);
   return s;
 }
 
@@ -77,9 +77,14 @@ void BM_MultiContactUpdate(benchmark::State& state, const std::string& solver, i
   oc.isolation = proprio::ObserverConfig::Isolation::kRobust;
   oc.selection = proprio::ObserverConfig::Selection::kPush;
   oc.joint_threshold = 0.8;  // N m: above the realistic torque noise and bias
+  oc.release_ratio = 0.8;
+  oc.debounce = 2;
+  oc.tare_time = 1.0;  // the torque biases
   proprio::Observer observer(s.robot, s.layout, oc);
-  proprio::mc::MultiContactEstimator est(observer, {}, proprio::solvers::makeSolver(solver));
-  const size_t first = s.frames.size() / 2;  // steady from here
+  proprio::mc::MultiContactConfig mc;
+  mc.regularization = 1e-3;  // noise (tests/multicontact/test_estimator_sim.cpp)
+  proprio::mc::MultiContactEstimator est(observer, mc, proprio::solvers::makeSolver(solver));
+  const size_t first = s.frames.size() * 2 / 3;  // steady from 2 s
   for (size_t i = 0; i < first; ++i) est.update(observer.update(s.frames[i]));
   std::vector<double> us;
   us.reserve(1 << 16);
@@ -110,17 +115,18 @@ void BM_MultiContactUpdate(benchmark::State& state, const std::string& solver, i
   state.counters["solved"] = solved / n;
 }
 
-BENCHMARK_CAPTURE(BM_MultiContactUpdate, ceres / 2, std::string("ceres"), 2)
-    ->UseManualTime()
-    ->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(BM_MultiContactUpdate, ceres / 3, std::string("ceres"), 3)
-    ->UseManualTime()
-    ->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(BM_MultiContactUpdate, ipopt / 2, std::string("ipopt"), 2)
-    ->UseManualTime()
-    ->Unit(benchmark::kMicrosecond);
-BENCHMARK_CAPTURE(BM_MultiContactUpdate, ipopt / 3, std::string("ipopt"), 3)
-    ->UseManualTime()
-    ->Unit(benchmark::kMicrosecond);
+// Registered by name: BM_MultiContactUpdate/<solver>/<contacts>.
+const bool kRegistered = [] {
+  for (const char* solver : {"ceres", "ipopt"})
+    for (int contacts : {2, 3})
+      benchmark::RegisterBenchmark(
+          ("BM_MultiContactUpdate/" + std::string(solver) + "/" + std::to_string(contacts)).c_str(),
+          [solver, contacts](benchmark::State& state) {
+            BM_MultiContactUpdate(state, solver, contacts);
+          })
+          ->UseManualTime()
+          ->Unit(benchmark::kMicrosecond);
+  return true;
+}();
 
 }  // namespace
