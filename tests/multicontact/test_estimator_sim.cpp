@@ -117,6 +117,9 @@ struct SimSetup {
 SimSetup noiseFree(const RobotModel& robot, bool arms_forward = true) {
   (void)robot;
   SimSetup s;
+  // No time budget: on a shared machine a preempted solve would fall back and make the figures
+  // depend on the load (the fallback itself is tested in test_estimator.cpp).
+  s.multi.solver.time_budget_ms = 0.0;
   s.plant.noise = NoiseConfig::none();
   s.plant.feet = PlantConfig::Feet::kCompliant;
   if (arms_forward) s.plant.posture = armsForward();
@@ -283,6 +286,7 @@ TEST(MultiContactSim, RealisticNoiseFrictionMassErrorTare) {
   const RobotModel& robot = ownRobot();
   static const RobotModel perturbed = perturbModel(robot, 5.0, 7);
   SimSetup s;
+  s.multi.solver.time_budget_ms = 0.0;  // as noiseFree()
   s.plant.noise = NoiseConfig::realistic();
   s.plant.seed = 3;
   s.plant.feet = PlantConfig::Feet::kCompliant;
