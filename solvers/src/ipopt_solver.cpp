@@ -133,6 +133,14 @@ class IpoptSolver : public mc::Solver {
     o->SetStringValue("hessian_approximation", "exact");
     o->SetStringValue("mu_strategy", "adaptive");
     for (const auto& [key, value] : options.extra) setExtra(key, value);
+    // Ipopt opens output_file in Initialize(), which ran before the options were known.
+    std::string output_file;
+    if (o->GetStringValue("output_file", output_file, "") && !output_file.empty()) {
+      int level = 5;
+      o->GetIntegerValue("file_print_level", level, "");
+      if (!app_->OpenOutputFile(output_file, static_cast<Ipopt::EJournalLevel>(level)))
+        throw std::invalid_argument("ipopt: cannot open output_file '" + output_file + "'");
+    }
     shape_variables_ = problem.numVariables();
     shape_constraints_ = problem.numConstraints();
   }
