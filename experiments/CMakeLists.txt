@@ -21,7 +21,8 @@ if(PROPRIO_BUILD_BENCHMARKS AND PROPRIO_BENCH_SOURCES)
   find_package(benchmark REQUIRED)
   add_executable(proprio_benchmarks ${PROPRIO_BENCH_SOURCES})
   target_compile_options(proprio_benchmarks PRIVATE ${PROPRIO_WARNINGS})
-  target_link_libraries(proprio_benchmarks PRIVATE proprio_experiments benchmark::benchmark)
+  target_link_libraries(proprio_benchmarks PRIVATE proprio_experiments proprio_solvers
+                                           benchmark::benchmark)
   target_compile_definitions(proprio_benchmarks PRIVATE PROPRIO_MODELS_DIR="${PROPRIO_MODELS_DIR}")
 endif()
 
