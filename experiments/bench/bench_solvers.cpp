@@ -2,12 +2,14 @@
 // (43 rows), with 2 contacts (both elbows) or 3 (both elbows and the head), each solver started
 // from a guess near the truth (points 5 mm, forces 20 % and 3 N off: what a warm start or the
 // linear guess gives). Counters: the median and the 99th percentile of the single-solve times
-// (microseconds), the mean iterations and the fraction converged.
+// (microseconds, wall clock and this thread's CPU time: on a loaded machine the wall clock also
+// counts other processes), the mean iterations and the fraction converged.
 #include <benchmark/benchmark.h>
 
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <random>
 #include <string>
 #include <vector>
@@ -72,6 +74,13 @@ void addContact(Bench& b, DistributionProblem* p, int k, const char* link,
   p->tauDelta() += c.J_WL.transpose() * w;
 }
 
+// CPU time of this thread: on a shared machine the wall clock also counts other processes.
+double threadCpuMicros() {
+  timespec ts;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return 1e6 * ts.tv_sec + 1e-3 * ts.tv_nsec;
+}
+
 void BM_Solve(benchmark::State& state, const std::string& solver_name, int contacts) {
   Bench& b = bench();
   DistributionProblem p(b.robot.nv(), 4);
@@ -104,26 +113,33 @@ void BM_Solve(benchmark::State& state, const std::string& solver_name, int conta
   options.time_budget_ms = 0;  // timed here, not cut short
   solver->setup(p, options);
   Eigen::VectorXd x = guess;
-  std::vector<double> times;
+  std::vector<double> times, cpu_times;
   times.reserve(1 << 20);
+  cpu_times.reserve(1 << 20);
   double iterations = 0, converged = 0;
   for (auto _ : state) {
     x = guess;
+    const double c0 = threadCpuMicros();
     const auto t0 = std::chrono::steady_clock::now();
     const proprio::mc::SolveResult r = solver->solve(p, &x);
     const auto t1 = std::chrono::steady_clock::now();
+    const double c1 = threadCpuMicros();
     benchmark::DoNotOptimize(x.data());
-    if (times.size() < times.capacity())
+    if (times.size() < times.capacity()) {
       times.push_back(std::chrono::duration<double, std::micro>(t1 - t0).count());
+      cpu_times.push_back(c1 - c0);
+    }
     iterations += r.iterations;
     converged += r.status == proprio::mc::SolveStatus::kConverged;
   }
-  std::sort(times.begin(), times.end());
-  const auto at = [&](double q) {
-    return times.empty() ? 0.0 : times[std::min(times.size() - 1, std::size_t(q * times.size()))];
+  const auto at = [](std::vector<double>& v, double q) {
+    std::sort(v.begin(), v.end());
+    return v.empty() ? 0.0 : v[std::min(v.size() - 1, std::size_t(q * v.size()))];
   };
-  state.counters["median_us"] = at(0.5);
-  state.counters["p99_us"] = at(0.99);
+  state.counters["median_us"] = at(times, 0.5);
+  state.counters["p99_us"] = at(times, 0.99);
+  state.counters["cpu_median_us"] = at(cpu_times, 0.5);
+  state.counters["cpu_p99_us"] = at(cpu_times, 0.99);
   state.counters["iterations"] = iterations / std::max<double>(1, times.size());
   state.counters["converged"] = converged / std::max<double>(1, times.size());
 }

@@ -131,7 +131,11 @@ class IpoptSolver : public mc::Solver {
     o->SetNumericValue("max_cpu_time",
                        options.time_budget_ms > 0 ? 1e-3 * options.time_budget_ms : 1e6);
     o->SetStringValue("hessian_approximation", "exact");
-    o->SetStringValue("mu_strategy", "adaptive");
+    // The estimator starts near the solution (warm start or the linear guess): a monotone barrier
+    // from a small mu takes fewer linear solves than the adaptive oracle (measured 3.5 against
+    // 9 ms of CPU per 2-contact solve in proprio_benchmarks). Both can be overridden by name.
+    o->SetStringValue("mu_strategy", "monotone");
+    o->SetNumericValue("mu_init", 1e-3);
     for (const auto& [key, value] : options.extra) setExtra(key, value);
     // Ipopt opens output_file in Initialize(), which ran before the options were known.
     std::string output_file;
