@@ -23,4 +23,12 @@ execute_process(COMMAND ${WORK_DIR}/build/consumer ${URDF}
 if(NOT rc EQUAL 0 OR NOT out MATCHES "dof 37 nv 43")
   message(FATAL_ERROR "the consumer printed '${out}' '${err}' (exit ${rc}), expected 'dof 37 nv 43'")
 endif()
-message(STATUS "installed package works: ${out}")
+set(consumer_out "${out}")
+execute_process(COMMAND ${WORK_DIR}/build/solver_consumer ${URDF}
+                RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+if(NOT rc EQUAL 0 OR NOT out MATCHES "solvers ceres consumer_gauss_newton ipopt"
+   OR NOT out MATCHES "consumer_gauss_newton converged found" OR NOT out MATCHES "ceres converged found")
+  message(FATAL_ERROR "the solver consumer printed '${out}' '${err}' (exit ${rc}), expected the "
+                      "three solvers listed and both finding the contact")
+endif()
+message(STATUS "installed package works: ${consumer_out} ${out}")
