@@ -133,9 +133,11 @@ class IpoptSolver : public mc::Solver {
     o->SetStringValue("hessian_approximation", "exact");
     // The estimator starts near the solution (warm start or the linear guess): a monotone barrier
     // from a small mu takes fewer linear solves than the adaptive oracle (measured 3.5 against
-    // 9 ms of CPU per 2-contact solve in proprio_benchmarks). Both can be overridden by name.
+    // 9 ms of CPU per 2-contact solve in proprio_benchmarks); no forced iterative refinement step
+    // (each MUMPS call costs ~0.1 ms whatever its size). Both can be overridden by name.
     o->SetStringValue("mu_strategy", "monotone");
     o->SetNumericValue("mu_init", 1e-3);
+    o->SetIntegerValue("min_refinement_steps", 0);
     for (const auto& [key, value] : options.extra) setExtra(key, value);
     // Ipopt opens output_file in Initialize(), which ran before the options were known.
     std::string output_file;
@@ -146,6 +148,7 @@ class IpoptSolver : public mc::Solver {
         throw std::invalid_argument("ipopt: cannot open output_file '" + output_file + "'");
     }
     shape_variables_ = problem.numVariables();
+    fresh_ = true;
     shape_constraints_ = problem.numConstraints();
   }
 
@@ -167,12 +170,18 @@ class IpoptSolver : public mc::Solver {
     tnlp_->solution_finite = false;
     Ipopt::ApplicationReturnStatus status = Ipopt::Internal_Error;
     try {
-      status = app_->OptimizeTNLP(tnlp_);
+      // Same shape as the last solve: Ipopt keeps its algorithm objects and MUMPS its symbolic
+      // analysis (ReOptimizeTNLP), which saves most of the per-solve set-up.
+      status = fresh_ ? app_->OptimizeTNLP(tnlp_) : app_->ReOptimizeTNLP(tnlp_);
     } catch (const std::bad_alloc&) {
       throw;
     } catch (...) {
       status = Ipopt::NonIpopt_Exception_Thrown;
     }
+    // After an Ipopt error start afresh next time rather than reuse a broken algorithm state.
+    fresh_ = status != Ipopt::Solve_Succeeded && status != Ipopt::Solved_To_Acceptable_Level &&
+             status != Ipopt::Maximum_Iterations_Exceeded &&
+             status != Ipopt::Maximum_CpuTime_Exceeded;
     Ipopt::SmartPtr<Ipopt::SolveStatistics> stats = app_->Statistics();
     result.iterations = Ipopt::IsValid(stats) ? stats->IterationCount() : 0;
     switch (status) {
@@ -232,6 +241,7 @@ class IpoptSolver : public mc::Solver {
   Ipopt::SmartPtr<DistributionTnlp> tnlp_;
   int shape_variables_ = -1;
   int shape_constraints_ = -1;
+  bool fresh_ = true;  // the next solve builds Ipopt's algorithm objects (OptimizeTNLP)
 };
 
 }  // namespace

@@ -224,6 +224,31 @@ TEST(Solvers, SolveOnSurfaceLandsOnTheMeshAtTheTruth) {
   }
 }
 
+TEST(Solvers, NewDataWithoutANewSetupSolvesAsAFreshSolver) {
+  std::mt19937_64 rng(71);
+  DistributionProblem p;
+  for (const std::string name : {"ceres", "ipopt"}) {
+    auto reused = solvers::makeSolver(name);
+    int skipped = 0;
+    auto truth = identifiableProblem(testRobot(false), 2, rng, &p, false, &skipped);
+    reused->setup(p, tightOptions());
+    Eigen::VectorXd x = guessNear(p, truth, rng);
+    reused->solve(p, &x);
+    // Another posture, other links, other charts and bounds; the same shape.
+    truth = identifiableProblem(testRobot(false), 2, rng, &p, false, &skipped);
+    p.contact(1).direction = mc::ForceDirection::kEither;
+    const Eigen::VectorXd guess = guessNear(p, truth, rng);
+    Eigen::VectorXd xr = guess, xf = guess;
+    const mc::SolveResult rr = reused->solve(p, &xr);
+    auto fresh = solvers::makeSolver(name);
+    fresh->setup(p, tightOptions());
+    const mc::SolveResult rf = fresh->solve(p, &xf);
+    EXPECT_EQ(rr.status, rf.status) << name;
+    EXPECT_EQ(rr.iterations, rf.iterations) << name;
+    EXPECT_LE((xr - xf).cwiseAbs().maxCoeff(), 1e-9) << name;
+  }
+}
+
 TEST(Solvers, FailuresAreReportedNotThrown) {
   std::mt19937_64 rng(59);
   DistributionProblem p;
