@@ -54,8 +54,9 @@ enum class ForceDirection {
 const char* toString(ForceDirection direction);
 
 /// The surfaces of every body of a robot, in the body frames: the link cover (mesh_B), or its
-/// convex hull when the cover is empty, with a line query over it. Built once from a RobotModel;
-/// immutable afterwards.
+/// convex hull when the cover is empty, with a line query over it. Built once from a RobotModel,
+/// which must outlive it (the meshes are referenced, not copied). project() uses internal
+/// scratch: one BodySurfaces per thread.
 class BodySurfaces {
  public:
   /// Builds one MeshQuery per body with a surface. Cost: O(n log n) in each mesh's triangles
@@ -66,6 +67,7 @@ class BodySurfaces {
   BodySurfaces(const BodySurfaces&) = delete;
   BodySurfaces& operator=(const BodySurfaces&) = delete;
 
+  /// Bodies of the robot it was built from.
   int numBodies() const;
   /// True when body b has a mesh (or hull) to put a contact point on.
   bool hasSurface(int body) const;
@@ -122,8 +124,11 @@ class DistributionProblem {
   /// @throws std::invalid_argument when nv < 1 or max_contacts is outside [1, kMaxContacts].
   void reserve(int nv, int max_contacts);
 
+  /// Rows of tau_delta (the robot's nv), as reserved.
   int numRows() const { return nv_; }
+  /// Contact slots reserved (the most contacts setNumContacts() accepts).
   int maxContacts() const { return static_cast<int>(slots_.size()); }
+  /// Active contacts: slots 0..numContacts()-1 take part in every evaluation.
   int numContacts() const { return num_contacts_; }
   /// Number of unknowns: 5 per contact.
   int numVariables() const { return kVariablesPerContact * num_contacts_; }
@@ -135,7 +140,9 @@ class DistributionProblem {
   /// Sets the number of active contacts (slots 0..K-1). No allocation.
   /// @throws std::invalid_argument when K is outside [0, maxContacts()].
   void setNumContacts(int num_contacts);
-  /// Contact slot k (0 <= k < maxContacts()); fill body, J_WL, p_WLo, R_WL, direction, cone.
+  /// Contact slot k (0 <= k < maxContacts()); fill body, J_WL (in place: it is 6 x nv already,
+  /// assigning a matrix of another size would allocate), p_WLo, R_WL, direction, cone, then the
+  /// chart with setChart(). No bounds check.
   ContactSlot& contact(int k) { return slots_[k]; }
   const ContactSlot& contact(int k) const { return slots_[k]; }
 
