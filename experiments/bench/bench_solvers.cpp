@@ -144,6 +144,31 @@ void BM_Solve(benchmark::State& state, const std::string& solver_name, int conta
   state.counters["converged"] = converged / std::max<double>(1, times.size());
 }
 
+// The per-sample work around a solve: the identifiability rank and one re-projection of every
+// chart onto the link meshes (3 contacts).
+void BM_RankAndRecenter(benchmark::State& state) {
+  Bench& b = bench();
+  static const proprio::mc::BodySurfaces surfaces(b.robot);
+  DistributionProblem p(b.robot.nv(), 4);
+  p.setNumContacts(3);
+  const char* links[3] = {"r_elbow_link", "l_elbow_link", "head_link"};
+  const Eigen::Vector3d f_B(25, 6, 8);
+  Eigen::VectorXd x(15);
+  for (int k = 0; k < 3; ++k) {
+    Eigen::Vector3d p_W, n_W, f_W;
+    addContact(b, &p, k, links[k], Eigen::Vector3d::UnitX(), f_B, &p_W, &n_W, &f_W);
+    p.encode(k, p_W, f_W, &x);
+  }
+  int ranks[4];
+  for (auto _ : state) {
+    p.contactRanks(x.data(), 1e-3, ranks);
+    x[0] += 1e-4;  // off the mesh, so the projection has work to do
+    benchmark::DoNotOptimize(p.recenterCharts(surfaces, &x));
+  }
+  state.counters["rank0"] = ranks[0];
+}
+BENCHMARK(BM_RankAndRecenter)->Unit(benchmark::kMicrosecond);
+
 const bool kRegistered = [] {
   for (const char* name : {"ceres", "ipopt"})
     for (int contacts : {2, 3})
