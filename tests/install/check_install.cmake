@@ -1,6 +1,5 @@
 # Installs the build tree into a scratch prefix, builds the consumer project against it with
-# find_package(proprio), runs it on the project's robot and checks its output (the model's DoF,
-# and a solver it registers through the installed registry, run on a problem).
+# find_package(proprio), runs it on the project's robot and checks its output.
 set(prefix ${WORK_DIR}/prefix)
 file(REMOVE_RECURSE ${WORK_DIR})
 execute_process(COMMAND ${CMAKE_COMMAND} --install ${BUILD_DIR} --prefix ${prefix}
@@ -24,11 +23,12 @@ execute_process(COMMAND ${WORK_DIR}/build/consumer ${URDF}
 if(NOT rc EQUAL 0 OR NOT out MATCHES "dof 37 nv 43")
   message(FATAL_ERROR "the consumer printed '${out}' '${err}' (exit ${rc}), expected 'dof 37 nv 43'")
 endif()
-# The third solver, registered by the consumer through the installed proprio::solvers, is listed
-# beside the built-in ones and recovers the force of its problem.
-if(NOT out MATCHES "solvers: ceres fixed_points ipopt\n" OR
-   NOT out MATCHES "fixed_points: converged, force error [^\n]* N")
-  message(FATAL_ERROR "the consumer printed '${out}', expected the solvers 'ceres fixed_points "
-                      "ipopt' and 'fixed_points: converged, force error ... N'")
+set(consumer_out "${out}")
+execute_process(COMMAND ${WORK_DIR}/build/solver_consumer ${URDF}
+                RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+if(NOT rc EQUAL 0 OR NOT out MATCHES "solvers ceres consumer_gauss_newton ipopt"
+   OR NOT out MATCHES "consumer_gauss_newton converged found" OR NOT out MATCHES "ceres converged found")
+  message(FATAL_ERROR "the solver consumer printed '${out}' '${err}' (exit ${rc}), expected the "
+                      "three solvers listed and both finding the contact")
 endif()
-message(STATUS "installed package works: ${out}")
+message(STATUS "installed package works: ${consumer_out} ${out}")
