@@ -2,6 +2,15 @@
 file(GLOB PROPRIO_EXPERIMENTS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(proprio_experiments SHARED ${PROPRIO_EXPERIMENTS_SOURCES})
 add_library(proprio::experiments ALIAS proprio_experiments)
+# view.html's template (HTML, CSS and the page's JavaScript), embedded as a string literal.
+add_custom_command(OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/generated/view_page.inc
+  COMMAND ${CMAKE_COMMAND} -DIN=${CMAKE_CURRENT_SOURCE_DIR}/src/view_page.html
+          -DOUT=${CMAKE_CURRENT_BINARY_DIR}/generated/view_page.inc
+          -P ${PROJECT_SOURCE_DIR}/cmake/embed_text.cmake
+  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/view_page.html ${PROJECT_SOURCE_DIR}/cmake/embed_text.cmake
+  COMMENT "Embedding view_page.html")
+target_sources(proprio_experiments PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated/view_page.inc)
+target_include_directories(proprio_experiments PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
 set_target_properties(proprio_experiments PROPERTIES EXPORT_NAME experiments)
 target_include_directories(proprio_experiments
   PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>

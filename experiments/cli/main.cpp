@@ -59,6 +59,7 @@ struct RunArgs {
   proprio::RunOptions options;
   bool no_progress = false;
   bool no_plots = false;
+  bool no_view = false;
 };
 
 CLI::App* addRun(CLI::App& app, RunArgs* args) {
@@ -70,12 +71,14 @@ CLI::App* addRun(CLI::App& app, RunArgs* args) {
       ->required();
   cmd->add_flag("--no-progress", args->no_progress, "No progress line on stderr");
   cmd->add_flag("--no-plots", args->no_plots, "Do not write the SVG figures");
+  cmd->add_flag("--no-view", args->no_view, "Do not write view.html (the run in 3-D)");
   return cmd;
 }
 
 int runRun(RunArgs args) {
   args.options.progress = !args.no_progress;
   args.options.plots = !args.no_plots;
+  args.options.view = !args.no_view;
   proprio::runScenarioFile(args.scenario, args.options);
   return 0;
 }
@@ -86,6 +89,7 @@ struct ReplayArgs {
   proprio::RunOptions options;
   bool no_progress = false;
   bool no_plots = false;
+  bool no_view = false;
 };
 
 CLI::App* addReplay(CLI::App& app, ReplayArgs* args) {
@@ -104,6 +108,7 @@ CLI::App* addReplay(CLI::App& app, ReplayArgs* args) {
   cmd->add_option("--rate", args->replay.rate, "Sample rate in Hz (default: from the log)");
   cmd->add_flag("--no-progress", args->no_progress, "No progress line on stderr");
   cmd->add_flag("--no-plots", args->no_plots, "Do not write the SVG figures");
+  cmd->add_flag("--no-view", args->no_view, "Do not write view.html (the run in 3-D)");
   return cmd;
 }
 
@@ -111,6 +116,7 @@ int runReplay(ReplayArgs args) {
   args.replay.packages = parsePackages(args.packages);
   args.options.progress = !args.no_progress;
   args.options.plots = !args.no_plots;
+  args.options.view = !args.no_view;
   proprio::replayLog(args.replay, args.options);
   return 0;
 }

@@ -18,6 +18,7 @@
 #include "proprio/core/urdf_loader.h"
 #include "proprio/experiments/csv.h"
 #include "proprio/experiments/plots.h"
+#include "proprio/experiments/view.h"
 
 namespace proprio {
 
@@ -160,6 +161,7 @@ class Session {
   Session(const RobotModel& robot, const RobotModel& observer_model, const SensorLayout& layout,
           const std::vector<ScenarioVariant>& variants, double rate, const RunOptions& options)
       : robot_(robot), options_(options), rate_(rate) {
+    if (options_.view) findThreeJs();  // fails before anything is simulated or written
     for (const auto& v : variants) {
       auto var = std::make_unique<Variant>();
       var->name = v.name;
@@ -276,6 +278,7 @@ class Session {
                         {"metrics", variants_json.front()["metrics"]},
                         {"variants", variants_json}};
     writeText(dir() / "metrics.json", root.dump(2) + "\n");
+    if (options_.view && result.samples > 0) writeViewPage(source, kind, &result);
     return result;
   }
 
@@ -363,6 +366,33 @@ class Session {
     writeText(dir() / ("robot" + suffix + ".svg"), robotPlotSvg(robot_, rd));
   }
 
+  /// view.html: the robot at the true base pose (the observer's in a replay), the true contacts,
+  /// one track per observer variant.
+  void writeViewPage(const std::string& source, const std::string& kind, RunResult* result) {
+    const auto begin = std::chrono::steady_clock::now();
+    ViewData d;
+    d.kind = kind;
+    d.title = robot_.name + ": " + fs::path(source).filename().string();
+    const Variant& first = *variants_.front();
+    for (size_t k = 0; k < first.estimates.size(); ++k) {
+      d.t.push_back(first.estimates[k].t);
+      d.q.push_back(q_[k]);
+      d.X_WB.push_back(truth_.empty() ? first.X_WB[k] : truth_[k].X_WB);
+      if (!truth_.empty()) d.truth.push_back(viewTruth(truth_[k]));
+    }
+    for (size_t i = 0; i < variants_.size(); ++i) {
+      ViewTrack track;
+      track.name = variants_[i]->name.empty() ? "observer" : variants_[i]->name;
+      track.threshold = result->variants[i].threshold;
+      for (const Estimate& e : variants_[i]->estimates) track.samples.push_back(viewSample(e));
+      d.tracks.push_back(std::move(track));
+    }
+    result->view_file = (dir() / "view.html").string();
+    result->view_bytes = writeView(result->view_file, robot_, d).bytes;
+    result->view_seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - begin).count();
+  }
+
   const RobotModel& robot_;
   RunOptions options_;
   double rate_;
@@ -375,7 +405,14 @@ class Session {
 void printSummary(const RunOptions& options, const RunResult& result) {
   if (!options.summary) return;
   std::ostream& out = options.summary_stream ? *options.summary_stream : std::cout;
-  out << summaryTable(result) << std::flush;
+  out << summaryTable(result);
+  if (!result.view_file.empty()) {
+    char buf[200];
+    std::snprintf(buf, sizeof(buf), "\nview.html: %.1f MB, written in %.2f s\n",
+                  result.view_bytes / 1e6, result.view_seconds);
+    out << buf;
+  }
+  out << std::flush;
 }
 
 std::string pct(double v) {

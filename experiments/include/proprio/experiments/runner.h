@@ -3,7 +3,7 @@
 /// `proprio run` and `proprio replay`: simulate a scenario (or read a recorded sensor log), run the
 /// observer variants on the sensor stream and write the outputs of docs/scenario.md into a folder:
 /// estimates.csv (and estimates_<variant>.csv), truth.csv, sensors.csv, metrics.json, force.svg
-/// and robot.svg (and per-variant figures).
+/// and robot.svg (and per-variant figures), view.html (the run in 3-D, experiments/view.h).
 
 #include <iosfwd>
 #include <map>
@@ -11,8 +11,8 @@
 #include <vector>
 
 #include "proprio/core/observer.h"
-#include "proprio/experiments/scenario.h"
 #include "proprio/experiments/metrics.h"
+#include "proprio/experiments/scenario.h"
 
 namespace proprio {
 
@@ -22,6 +22,7 @@ struct RunOptions {
   bool progress = true;                    ///< a progress line on stderr, rewritten in place
   bool summary = true;                     ///< the summary table on `summary_stream` at the end
   bool plots = true;                       ///< force*.svg and robot*.svg
+  bool view = true;                        ///< view.html (experiments/view.h)
   std::ostream* summary_stream = nullptr;  ///< nullptr: std::cout
 };
 
@@ -42,6 +43,9 @@ struct RunResult {
   double rate = 0.0;  ///< Hz
   std::vector<std::string> contact_names;
   std::vector<VariantResult> variants;
+  std::string view_file;      ///< view.html's path; empty when not written
+  size_t view_bytes = 0;      ///< its size
+  double view_seconds = 0.0;  ///< wall time to write it
 };
 
 /// Parses and validates the scenario file, loads its robot, then simulates and estimates. Nothing
