@@ -40,3 +40,7 @@ if(CLANG_FORMAT)
   add_test(NAME format.clang_format COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_format.sh
                                             ${PROJECT_SOURCE_DIR})
 endif()
+
+# view.html's browser test saves its screenshots here.
+target_compile_definitions(proprio_test_experiments_view PRIVATE
+  PROPRIO_VIEW_TEST_OUTPUT_DIR="${CMAKE_CURRENT_BINARY_DIR}/view")

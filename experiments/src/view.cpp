@@ -173,6 +173,7 @@ ViewSample viewSample(const Estimate& e) {
   ViewSample s;
   s.contact = e.status == EstimateStatus::kContact;
   s.status = toString(e.status);
+  std::replace(s.status.begin(), s.status.end(), '_', ' ');  // in words: "no contact"
   s.f_W = e.f_W;
   if (!e.detected) return s;
   ViewContact c;
@@ -205,8 +206,8 @@ std::string findThreeJs(const std::string& three_dir) {
   if (!three_dir.empty()) {
     candidates.push_back(three_dir);
   } else {
-    if (const char* env = std::getenv("PROPRIO_THREE_DIR"); env && *env) candidates.push_back(env);
-    candidates.push_back("/usr/share/javascript/three");
+    const char* env = std::getenv("PROPRIO_THREE_DIR");
+    candidates.push_back(env && *env ? env : "/usr/share/javascript/three");
   }
   std::string looked;
   for (const auto& dir : candidates) {
