@@ -188,6 +188,29 @@ ViewSample viewSample(const Estimate& e) {
   return s;
 }
 
+ViewSample viewSample(const mc::MultiEstimate& m) {
+  ViewSample s;
+  s.contact = m.detected && m.count > 0 && m.status == mc::MultiStatus::kSolved;
+  s.status = mc::toString(m.status);
+  std::replace(s.status.begin(), s.status.end(), '_', ' ');
+  for (int i = 0; i < m.count; ++i) {
+    const mc::ContactEstimate& c = m.contacts[i];
+    ViewContact v;
+    v.body = c.body;
+    v.f_W = c.f_W;
+    v.has_point = c.identifiable;
+    v.p_WC = c.p_WC;
+    if (c.identifiable && c.f_W.norm() > 0.0) {
+      v.has_line = true;
+      v.p_WL = c.p_WC;
+      v.d_W = c.f_W.normalized();
+    }
+    s.f_W += c.f_W;
+    s.contacts.push_back(v);
+  }
+  return s;
+}
+
 std::vector<ViewContact> viewTruth(const TruthFrame& truth) {
   std::vector<ViewContact> out;
   for (const auto& c : truth.contacts) {

@@ -171,10 +171,14 @@ TEST_F(ViewPages, RunPageShowsTheContactAtTheSliderTimeAndNoContactBefore) {
   EXPECT_GT(fs::file_size(png), 20000u);
   EXPECT_EQ(s["kind"], "run");
   EXPECT_TRUE(s["has_truth"].get<bool>());
-  ASSERT_EQ(s["tracks"].size(), 2u);
+  // One track per observer variant and one for the multi-contact estimator, each its own colour.
+  ASSERT_EQ(s["tracks"].size(), 3u);
   EXPECT_EQ(s["tracks"][0]["name"], "paper");
   EXPECT_EQ(s["tracks"][1]["name"], "robust");
-  EXPECT_NE(s["tracks"][0]["colour"], s["tracks"][1]["colour"]);
+  EXPECT_EQ(s["tracks"][2]["name"].get<std::string>().rfind("multi (", 0), 0u);
+  std::set<std::string> colours;
+  for (const auto& tr : s["tracks"]) colours.insert(tr["colour"].get<std::string>());
+  EXPECT_EQ(colours.size(), 3u);
 
   // The history: the slider at 0.4 s showed no contact, in words.
   const nlohmann::json& h = s["history"];
@@ -186,6 +190,7 @@ TEST_F(ViewPages, RunPageShowsTheContactAtTheSliderTimeAndNoContactBefore) {
     EXPECT_EQ(tr["status"], "no contact");
   }
   EXPECT_EQ(before["truth"], 0);
+  EXPECT_EQ(before["tracks"].size(), 3u);
   EXPECT_NE(before["side_text"].get<std::string>().find("no contact"), std::string::npos);
 
   // The click moved the slider to 1.6 s, where the true contact and the estimates are shown.
@@ -234,6 +239,27 @@ TEST_F(ViewPages, RunPageShowsTheContactAtTheSliderTimeAndNoContactBefore) {
     if (c["highlighted"].get<bool>()) highlighted.insert(c["link"].get<std::string>());
   }
   EXPECT_EQ(highlighted.size(), 2u);
+  // The multi-contact track shows what estimates_multi.csv holds at that time.
+  {
+    const nlohmann::json& e = now["tracks"][2];
+    const CsvTable est = readCsv(*dir_ + "/run/estimates_multi.csv");
+    std::vector<size_t> rows;
+    const double t_row = est.number(rowAt(est, t), "t");
+    ASSERT_NEAR(t_row, t, 1e-4);
+    for (size_t r = 0; r < est.rows.size(); ++r)
+      if (est.number(r, "t") == t_row && est.text(r, "count") != "0") rows.push_back(r);
+    ASSERT_EQ(e["shown"].size(), rows.size());
+    ASSERT_FALSE(rows.empty());
+    EXPECT_EQ(e["contact"].get<bool>(), est.text(rows[0], "status") == "solved");
+    for (size_t i = 0; i < rows.size(); ++i) {
+      const nlohmann::json& c = e["shown"][i];
+      EXPECT_EQ(c["link"], est.text(rows[i], "link"));
+      EXPECT_LT(dist(c["f"], Eigen::Vector3d(est.number(rows[i], "fx"), est.number(rows[i], "fy"),
+                                             est.number(rows[i], "fz"))),
+                1e-4);
+      EXPECT_EQ(c["point"].is_array(), est.text(rows[i], "identifiable") == "1");
+    }
+  }
   // Against the simulator's truth: the robust track shows the right link and point.
   const nlohmann::json& robust = now["tracks"][1]["shown"][0];
   EXPECT_EQ(robust["link"], "r_elbow_link");
@@ -254,6 +280,7 @@ TEST_F(ViewPages, ReplayPageShowsTheEstimatesAlone) {
   ASSERT_TRUE(fs::exists(png));
   EXPECT_EQ(s["kind"], "replay");
   EXPECT_FALSE(s["has_truth"].get<bool>());
+  ASSERT_EQ(s["tracks"].size(), 2u);
   const nlohmann::json& now = s["shown"];
   EXPECT_TRUE(now["truth"].empty());
   EXPECT_NEAR(now["t"].get<double>(), 1.6, 1.0 / 30);

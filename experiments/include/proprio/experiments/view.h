@@ -8,8 +8,8 @@
 ///
 /// The data model knows no estimator: an estimator fills one ViewTrack (a name, a colour and per
 /// sample a status and a list of estimated contacts). The single-contact observer and each of its
-/// variants fill one track each (viewSample(const Estimate&)); a multi-contact estimator fills
-/// another (viewSampleFromMulti()).
+/// variants fill one track each (viewSample(const Estimate&)), the multi-contact estimator another
+/// (viewSample(const mc::MultiEstimate&)).
 ///
 /// three.js comes from Debian's libjs-three (three.min.js and
 /// examples/js/controls/OrbitControls.js, r111), read when the page is written; PROPRIO_THREE_DIR
@@ -24,6 +24,7 @@
 #include "proprio/core/estimate.h"
 #include "proprio/core/robot_model.h"
 #include "proprio/core/sensors.h"
+#include "proprio/multicontact/estimator.h"
 
 namespace proprio {
 
@@ -78,31 +79,11 @@ struct ViewOptions {
 /// when isolated, the line when determined, the point when found), the status in words otherwise.
 ViewSample viewSample(const Estimate& e);
 
-/// A multi-contact estimator's estimate (proprio::mc::MultiEstimate, or any type with its fields:
-/// detected, count, contacts[i].body, .f_W, .p_WC, .identifiable) as a view sample. A contact that
-/// is not identifiable is shown with its (summed) force and no point.
-template <class MultiEstimateT>
-ViewSample viewSampleFromMulti(const MultiEstimateT& m, const std::string& status) {
-  ViewSample s;
-  s.contact = m.detected && m.count > 0;
-  s.status = status;
-  for (int i = 0; i < m.count; ++i) {
-    const auto& c = m.contacts[i];
-    ViewContact v;
-    v.body = c.body;
-    v.f_W = c.f_W;
-    v.has_point = c.identifiable;
-    v.p_WC = c.p_WC;
-    if (c.identifiable && c.f_W.norm() > 0.0) {
-      v.has_line = true;
-      v.p_WL = c.p_WC;
-      v.d_W = c.f_W.normalized();
-    }
-    s.f_W += c.f_W;
-    s.contacts.push_back(v);
-  }
-  return s;
-}
+/// The multi-contact estimator's estimate as a view sample: each contact with its link, force,
+/// point and the line of action through it; a contact that is not identifiable is shown with its
+/// (summed) force and no point or line. Only kSolved counts as a contact: a fallback or a
+/// not-identifiable sample shows its status in words beside its contacts.
+ViewSample viewSample(const mc::MultiEstimate& m);
 
 /// The true contacts of one sample.
 std::vector<ViewContact> viewTruth(const TruthFrame& truth);
