@@ -116,7 +116,8 @@ void expectDrawn(const nlohmann::json& s) {
   EXPECT_GT(c["mesh_triangles"].get<int>(), 10000);
 }
 
-/// A 3 s run, no noise: the right elbow pushed from 0.8 s to 2.5 s; two observer variants.
+/// A 3 s run, no noise: the right elbow pushed from 0.8 s to 2.5 s; two observer variants and
+/// (by default) the multi-contact estimator.
 std::string scenario() {
   return "robot:\n  urdf: " + test::ownModelUrdf() +
          "\n  posture: {r_shoulder_pitch: -0.5, r_elbow: -0.5, r_shoulder_roll: -0.2}\n"
@@ -134,11 +135,13 @@ class ViewPages : public ::testing::Test {
   static void SetUpTestSuite() {
     dir_ = new std::string(test::makeTempDir("proprio-view"));
     test::writeFile(*dir_ + "/s.yaml", scenario());
+    // The replay runs the observer variants alone (the run covers the multi-contact track).
+    test::writeFile(*dir_ + "/single.yaml", scenario() + "estimators: [single]\n");
     run_status_ =
         cli("run " + *dir_ + "/s.yaml --out " + *dir_ + "/run --no-progress", *dir_ + "/run.log");
     replay_status_ =
         cli("replay " + *dir_ + "/run/sensors.csv --robot " + test::ownModelUrdf() +
-                " --scenario " + *dir_ + "/s.yaml --out " + *dir_ + "/replay --no-progress",
+                " --scenario " + *dir_ + "/single.yaml --out " + *dir_ + "/replay --no-progress",
             *dir_ + "/replay.log");
   }
   static void TearDownTestSuite() {
