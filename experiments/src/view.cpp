@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <stdexcept>
@@ -412,8 +413,16 @@ std::string isolabilityMapHtml(const RobotModel& robot, const IsolabilityMapData
   }
   std::vector<float> pose;
   const std::vector<Eigen::Isometry3d> X_BBi = robot.bodyPosesInRoot(q);
+  Eigen::Isometry3d X_WB = d.X_WB;
+  if (d.place_on_floor) {
+    double z_min = std::numeric_limits<double>::infinity();
+    for (size_t b = 0; b < robot.bodies.size(); ++b)
+      for (const auto& p : robot.bodies[b].mesh_B.vertices)
+        z_min = std::min(z_min, (X_WB * X_BBi[b] * p).z());
+    if (std::isfinite(z_min)) X_WB.pretranslate(Eigen::Vector3d(0, 0, -z_min));
+  }
   for (size_t b = 0; b < robot.bodies.size(); ++b) {
-    const Eigen::Isometry3d X_WBi = d.X_WB * X_BBi[b];
+    const Eigen::Isometry3d X_WBi = X_WB * X_BBi[b];
     push3(&pose, X_WBi.translation());
     const Eigen::Quaterniond quat(X_WBi.rotation());
     for (double c : {quat.x(), quat.y(), quat.z(), quat.w()}) pose.push_back(static_cast<float>(c));

@@ -114,6 +114,7 @@ struct IsolabilityMapData {
   std::string title = "Isolability map";
   Eigen::VectorXd q;  ///< posture; empty: all zero
   Eigen::Isometry3d X_WB = Eigen::Isometry3d::Identity();
+  bool place_on_floor = true;          ///< shift X_WB along z so the lowest mesh point is at z = 0
   std::map<std::string, double> rate;  ///< body name -> isolation rate in [0, 1]; others grey
   std::string table;                   ///< the summary table beside the map
   bool table_is_html = false;          ///< `table` is an HTML fragment (else preformatted text)
