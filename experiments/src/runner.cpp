@@ -94,7 +94,7 @@ std::string multiLines(const RobotModel& robot, const mc::MultiEstimate& e) {
   }
   if (e.count == 0) {
     head(-1);
-    lines += ",,,,,,,,,,,,";  // the 12 empty contact fields, link to identifiable
+    lines += ",,,,,,,,,,,,";  // link .. identifiable empty
     lines += mc::toString(e.status);
     lines += '\n';
   }
