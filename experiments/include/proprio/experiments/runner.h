@@ -4,7 +4,7 @@
 /// observer variants on the sensor stream and write the outputs of docs/scenario.md into a folder:
 /// estimates.csv (and estimates_<variant>.csv), truth.csv, sensors.csv, metrics.json, force.svg
 /// and robot.svg (and per-variant figures); with the multi-contact estimator estimates_multi.csv,
-/// force_multi.svg and robot_multi.svg.
+/// force_multi.svg and robot_multi.svg; view.html (the run in 3-D, experiments/view.h).
 
 #include <iosfwd>
 #include <map>
@@ -24,6 +24,7 @@ struct RunOptions {
   bool progress = true;                    ///< a progress line on stderr, rewritten in place
   bool summary = true;                     ///< the summary table on `summary_stream` at the end
   bool plots = true;                       ///< force*.svg and robot*.svg
+  bool view = true;                        ///< view.html (experiments/view.h)
   std::ostream* summary_stream = nullptr;  ///< nullptr: std::cout
 };
 
@@ -56,6 +57,9 @@ struct RunResult {
   double rate = 0.0;  ///< Hz
   std::vector<std::string> contact_names;
   std::vector<VariantResult> variants;
+  std::string view_file;             ///< view.html's path; empty when not written
+  size_t view_bytes = 0;             ///< its size
+  double view_seconds = 0.0;         ///< wall time to write it
   bool single = true;                ///< the single observer's outputs were written
   std::optional<MultiResult> multi;  ///< when the multi-contact estimator ran
 };
