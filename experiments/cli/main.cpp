@@ -1,6 +1,7 @@
 // The `proprio` command: one function pair per subcommand (add...: options, run...: action).
 
 #include <CLI/CLI.hpp>
+#include <csignal>
 #include <exception>
 #include <iostream>
 #include <map>
@@ -11,6 +12,7 @@
 #include "proprio/core/urdf_loader.h"
 #include "proprio/experiments/inspect.h"
 #include "proprio/experiments/runner.h"
+#include "proprio/experiments/sweep.h"
 
 namespace {
 
@@ -115,6 +117,59 @@ int runReplay(ReplayArgs args) {
   return 0;
 }
 
+volatile bool g_stop = false;
+extern "C" void onInterrupt(int) { g_stop = true; }
+
+struct SweepArgs {
+  std::string sweep, shard;
+  proprio::SweepOptions options;
+  bool no_progress = false;
+  bool no_plots = false;
+};
+
+CLI::App* addSweep(CLI::App& app, SweepArgs* args) {
+  CLI::App* cmd = app.add_subcommand(
+      "sweep", "Run a benchmark campaign of random contacts (see docs/sweep.md)");
+  cmd->add_option("sweep", args->sweep, "Sweep file (YAML)")->required();
+  cmd->add_option("--out", args->options.out_dir, "Output folder (created when missing)")
+      ->required();
+  cmd->add_option("--jobs", args->options.jobs, "Worker threads (default 1)");
+  cmd->add_option("--shard", args->shard, "Run shard K of N (K/N, 0 <= K < N)");
+  cmd->add_flag("--no-progress", args->no_progress, "No progress bar on stderr");
+  cmd->add_flag("--no-plots", args->no_plots, "Do not write the SVG figures");
+  return cmd;
+}
+
+int runSweep(SweepArgs args) {
+  if (!args.shard.empty()) args.options.shard = proprio::parseShard(args.shard);
+  args.options.progress = !args.no_progress;
+  args.options.plots = !args.no_plots;
+  args.options.stop = &g_stop;
+  std::signal(SIGINT, onInterrupt);
+  std::signal(SIGTERM, onInterrupt);
+  const proprio::SweepResult r = proprio::runSweepFile(args.sweep, args.options);
+  return r.complete ? 0 : 130;
+}
+
+struct MergeArgs {
+  std::vector<std::string> dirs;
+  std::string out;
+  bool no_plots = false;
+};
+
+CLI::App* addMerge(CLI::App& app, MergeArgs* args) {
+  CLI::App* cmd = app.add_subcommand("sweep-merge", "Merge the shard folders of a sweep");
+  cmd->add_option("dirs", args->dirs, "Shard output folders")->required();
+  cmd->add_option("--out", args->out, "Output folder (created when missing)")->required();
+  cmd->add_flag("--no-plots", args->no_plots, "Do not write the SVG figures");
+  return cmd;
+}
+
+int runMerge(const MergeArgs& args) {
+  const proprio::SweepResult r = proprio::mergeSweeps(args.dirs, args.out, !args.no_plots);
+  return r.complete ? 0 : 3;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -126,11 +181,17 @@ int main(int argc, char** argv) {
   CLI::App* run = addRun(app, &run_args);
   ReplayArgs replay_args;
   CLI::App* replay = addReplay(app, &replay_args);
+  SweepArgs sweep_args;
+  CLI::App* sweep = addSweep(app, &sweep_args);
+  MergeArgs merge_args;
+  CLI::App* merge = addMerge(app, &merge_args);
   CLI11_PARSE(app, argc, argv);
   try {
     if (inspect->parsed()) return runInspect(inspect_args);
     if (run->parsed()) return runRun(run_args);
     if (replay->parsed()) return runReplay(replay_args);
+    if (sweep->parsed()) return runSweep(sweep_args);
+    if (merge->parsed()) return runMerge(merge_args);
   } catch (const std::exception& e) {
     std::cerr << "proprio " << app.get_subcommands().front()->get_name() << ": error: " << e.what()
               << "\n";

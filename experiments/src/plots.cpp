@@ -324,7 +324,11 @@ std::string robotPlotSvg(const RobotModel& robot, const RobotPlotData& d) {
       std::string poly;
       for (const auto& p : hull2d(pts)) poly += fmt(p.x()) + "," + fmt(p.y()) + " ";
       const bool e = est.count(s->body) > 0, t = tru.count(s->body) > 0;
-      svg += "<polygon points='" + poly + "' fill='" + (e ? "#f6b26b" : "#d9d9d9") + "' stroke='" +
+      const size_t b = static_cast<size_t>(s->body);
+      const std::string fill = b < d.body_fill.size() && !d.body_fill[b].empty() ? d.body_fill[b]
+                               : e                                               ? "#f6b26b"
+                                                                                 : "#d9d9d9";
+      svg += "<polygon points='" + poly + "' fill='" + fill + "' stroke='" +
              (t ? "#2ca02c" : "#666") + "' stroke-width='" + (t ? "2" : "0.6") +
              "' stroke-linejoin='round'><title>" + escape(robot.bodies[s->body].name) +
              "</title></polygon>\n";
@@ -345,6 +349,11 @@ std::string robotPlotSvg(const RobotModel& robot, const RobotPlotData& d) {
              "' stroke='#2ca02c' stroke-width='2'/>\n";
     }
     x_off += pw + 20.0;
+  }
+  if (!d.caption.empty()) {
+    for (size_t i = 0; i < d.caption.size() && i < 2; ++i)
+      svg += "<text x='20' y='" + fmt(H - 30 + 18 * i) + "'>" + escape(d.caption[i]) + "</text>\n";
+    return svg + "</svg>\n";
   }
   svg += "<text x='20' y='" + fmt(H - 30) +
          "'>lines of action (blue), contact points found (red dots), true points (green "

@@ -10,6 +10,8 @@
 #include <set>
 #include <sstream>
 
+#include "scenario_yaml.h"
+
 namespace proprio {
 
 namespace fs = std::filesystem;
@@ -731,3 +733,64 @@ ObserverConfig toObserverConfig(const ScenarioObserver& o, double rate) {
 }
 
 }  // namespace proprio
+
+// The parser's checks for other YAML files (experiments/src/scenario_yaml.h: sweeps).
+namespace proprio::detail {
+
+struct ScenarioYaml::Impl {
+  Parser parser;
+};
+
+ScenarioYaml::ScenarioYaml(Scenario* sink, const std::string& base_dir)
+    : impl_(new Impl{Parser(sink, base_dir)}) {}
+ScenarioYaml::~ScenarioYaml() = default;
+void ScenarioYaml::fail(const std::string& path, const std::string& msg) const {
+  impl_->parser.fail(path, msg);
+}
+void ScenarioYaml::checkKeys(const YAML::Node& map, const std::string& path,
+                             const std::vector<std::string>& known) {
+  impl_->parser.checkKeys(map, path, known);
+}
+void ScenarioYaml::recordKeys(const YAML::Node& map, const std::string& path) {
+  impl_->parser.recordKeys(map, path);
+}
+void ScenarioYaml::requireKey(const YAML::Node& map, const std::string& path,
+                              const std::string& key) {
+  impl_->parser.requireKey(map, path, key);
+}
+double ScenarioYaml::number(const YAML::Node& n, const std::string& path, const std::string& u) {
+  return impl_->parser.number(n, path, u);
+}
+double ScenarioYaml::positive(const YAML::Node& n, const std::string& path, const std::string& u) {
+  return impl_->parser.positive(n, path, u);
+}
+double ScenarioYaml::nonNegative(const YAML::Node& n, const std::string& path,
+                                 const std::string& u) {
+  return impl_->parser.nonNegative(n, path, u);
+}
+std::uint64_t ScenarioYaml::unsignedInteger(const YAML::Node& n, const std::string& path) {
+  return impl_->parser.unsignedInteger(n, path);
+}
+bool ScenarioYaml::boolean(const YAML::Node& n, const std::string& path) {
+  return impl_->parser.boolean(n, path);
+}
+std::string ScenarioYaml::text(const YAML::Node& n, const std::string& path) {
+  return impl_->parser.text(n, path);
+}
+std::string ScenarioYaml::choice(const YAML::Node& n, const std::string& path,
+                                 const std::vector<std::string>& choices) {
+  return impl_->parser.choice(n, path, choices);
+}
+void ScenarioYaml::parseRobot(const YAML::Node& n) { impl_->parser.parseRobot(n); }
+void ScenarioYaml::parseSensors(const YAML::Node& n) { impl_->parser.parseSensors(n); }
+ScenarioObserver ScenarioYaml::parseObserver(const YAML::Node& n, const std::string& path) {
+  return impl_->parser.parseObserver(n, path, false);
+}
+std::string ScenarioYaml::hint(const std::string& name, const std::vector<std::string>& candidates,
+                               const std::string& what) {
+  return proprio::hint(name, candidates, what);
+}
+std::string ScenarioYaml::describe(const YAML::Node& n) { return proprio::describe(n); }
+int ScenarioYaml::lineOf(const YAML::Node& n) { return proprio::lineOf(n); }
+
+}  // namespace proprio::detail

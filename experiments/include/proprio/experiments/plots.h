@@ -48,6 +48,11 @@ struct RobotPlotData {
   std::vector<Eigen::Vector3d> true_points_W;
   std::vector<int> estimated_bodies;  ///< filled orange
   std::vector<int> true_bodies;       ///< outlined green
+  /// Per body (index into RobotModel::bodies) an SVG fill colour that replaces the default one
+  /// (empty entries and bodies past the end keep it), e.g. a rate map.
+  std::vector<std::string> body_fill;
+  /// Caption lines under the panels; empty: the lines / points / links legend.
+  std::vector<std::string> caption;
 };
 
 /// Front (looking along -x of W) and side (looking along +y) orthographic panels: one silhouette

@@ -1,0 +1,250 @@
+// The sweep's figures as SVG text, in the style of plots.cpp: the CDF of the point error, success
+// rate against contact count and against force magnitude, and the isolability map (the robot's
+// links coloured by their isolation rate, drawn by robotPlotSvg).
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <set>
+
+#include "proprio/experiments/plots.h"
+#include "sweep_internal.h"
+
+namespace proprio::detail {
+
+namespace {
+
+const char* const kColours[] = {"#1f77b4", "#d62728", "#2ca02c", "#ff7f0e",
+                                "#9467bd", "#8c564b", "#e377c2", "#17becf"};
+const char* const kDashes[] = {"", "6,3", "2,3", "8,3,2,3"};
+
+std::string f1(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%.1f", v);
+  return buf;
+}
+
+std::string g(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%g", v);
+  return buf;
+}
+
+/// A plot frame: x in [x0, x1], y in [0, 1] as a percentage, a title and a legend.
+struct Chart {
+  double left = 70, top = 40, w = 560, h = 320;
+  double x0 = 0, x1 = 1;
+  std::string svg;
+
+  double X(double x) const { return left + (x - x0) / (x1 - x0) * w; }
+  double Y(double y) const { return top + h - y * h; }
+
+  Chart(const std::string& title, const std::string& xlabel, const std::string& ylabel, double a,
+        double b, const std::vector<double>& xticks)
+      : x0(a), x1(b) {
+    svg = "<svg xmlns='http://www.w3.org/2000/svg' width='" + f1(left + w + 190) + "' height='" +
+          f1(top + h + 60) + "' font-family='sans-serif' font-size='12'>\n";
+    svg += "<rect width='100%' height='100%' fill='white'/>\n";
+    svg += "<text x='" + f1(left + w / 2) + "' y='22' text-anchor='middle' font-size='15'>" +
+           title + "</text>\n";
+    svg += "<rect x='" + f1(left) + "' y='" + f1(top) + "' width='" + f1(w) + "' height='" + f1(h) +
+           "' fill='none' stroke='#444'/>\n";
+    for (int i = 0; i <= 5; ++i) {
+      const double y = Y(i / 5.0);
+      svg += "<line x1='" + f1(left) + "' y1='" + f1(y) + "' x2='" + f1(left + w) + "' y2='" +
+             f1(y) + "' stroke='#ddd'/><text x='" + f1(left - 6) + "' y='" + f1(y + 4) +
+             "' text-anchor='end'>" + g(20.0 * i) + "</text>\n";
+    }
+    for (double t : xticks) {
+      const double x = X(t);
+      svg += "<line x1='" + f1(x) + "' y1='" + f1(top) + "' x2='" + f1(x) + "' y2='" + f1(top + h) +
+             "' stroke='#eee'/><text x='" + f1(x) + "' y='" + f1(top + h + 16) +
+             "' text-anchor='middle'>" + g(t) + "</text>\n";
+    }
+    svg += "<text x='" + f1(left + w / 2) + "' y='" + f1(top + h + 40) + "' text-anchor='middle'>" +
+           xlabel + "</text>\n";
+    svg += "<text x='" + f1(left - 45) + "' y='" + f1(top + h / 2) +
+           "' text-anchor='middle' transform='rotate(-90 " + f1(left - 45) + " " + f1(top + h / 2) +
+           ")'>" + ylabel + "</text>\n";
+  }
+
+  void line(const std::vector<std::pair<double, double>>& pts, const std::string& colour,
+            const std::string& dash, bool markers) {
+    std::string p;
+    for (const auto& [x, y] : pts) p += f1(X(x)) + "," + f1(Y(y)) + " ";
+    svg += "<polyline fill='none' stroke='" + colour + "' stroke-width='1.8'" +
+           (dash.empty() ? "" : " stroke-dasharray='" + dash + "'") + " points='" + p + "'/>\n";
+    if (markers)
+      for (const auto& [x, y] : pts)
+        svg +=
+            "<circle cx='" + f1(X(x)) + "' cy='" + f1(Y(y)) + "' r='3' fill='" + colour + "'/>\n";
+  }
+
+  void legend(int i, const std::string& text, const std::string& colour, const std::string& dash) {
+    const double y = top + 10 + 18 * i, x = left + w + 14;
+    svg += "<line x1='" + f1(x) + "' y1='" + f1(y) + "' x2='" + f1(x + 24) + "' y2='" + f1(y) +
+           "' stroke='" + colour + "' stroke-width='1.8'" +
+           (dash.empty() ? "" : " stroke-dasharray='" + dash + "'") + "/><text x='" + f1(x + 30) +
+           "' y='" + f1(y + 4) + "'>" + text + "</text>\n";
+  }
+
+  std::string done() { return svg + "</svg>\n"; }
+};
+
+std::vector<double> ticks(double lo, double hi) {
+  const double raw = (hi - lo) / 8.0;
+  const double mag = std::pow(10.0, std::floor(std::log10(raw)));
+  double step = mag;
+  for (double m : {1.0, 2.0, 5.0, 10.0})
+    if (m * mag >= raw) {
+      step = m * mag;
+      break;
+    }
+  std::vector<double> t;
+  for (double v = std::ceil(lo / step) * step; v <= hi + 1e-9; v += step) t.push_back(v);
+  return t;
+}
+
+size_t indexOf(const std::vector<std::string>& v, const std::string& s) {
+  return static_cast<size_t>(std::find(v.begin(), v.end(), s) - v.begin());
+}
+
+bool valid(const SweepRow& r) { return r.cause != "invalid_trial"; }
+
+}  // namespace
+
+std::string pointErrorCdfSvg(const std::vector<SweepRow>& rows,
+                             const std::vector<std::string>& estimators) {
+  std::map<std::pair<int, std::string>, std::vector<double>> errors;
+  std::map<std::pair<int, std::string>, int> total;
+  std::vector<double> all;
+  for (const auto& r : rows) {
+    if (!valid(r)) continue;
+    ++total[{r.count, r.estimator}];
+    if (std::isfinite(r.point_error)) {
+      errors[{r.count, r.estimator}].push_back(1e3 * r.point_error);
+      all.push_back(1e3 * r.point_error);
+    }
+  }
+  std::sort(all.begin(), all.end());
+  double xmax = all.empty() ? 10.0 : all[std::min(all.size() - 1, all.size() * 99 / 100)];
+  xmax = std::max(1.0, xmax * 1.1);
+  Chart c("Point error, cumulative (share of all contacts; failures never arrive)",
+          "point error (mm)", "contacts within (%)", 0.0, xmax, ticks(0.0, xmax));
+  int legend = 0;
+  std::set<int> counts;
+  for (const auto& [key, n] : total) counts.insert(key.first);
+  for (int count : counts)
+    for (const auto& e : estimators) {
+      const auto it = total.find({count, e});
+      if (it == total.end()) continue;
+      std::vector<double> v = errors[{count, e}];
+      std::sort(v.begin(), v.end());
+      std::vector<std::pair<double, double>> pts{{0.0, 0.0}};
+      const double n = it->second;
+      for (size_t i = 0; i < v.size(); ++i) {
+        const double x = std::min(v[i], xmax);
+        pts.emplace_back(x, i / n);
+        pts.emplace_back(x, (i + 1) / n);
+      }
+      pts.emplace_back(xmax, v.size() / n);
+      const std::string colour = kColours[indexOf(estimators, e) % 8];
+      const std::string dash = kDashes[(count - 1) % 4];
+      c.line(pts, colour, dash, false);
+      c.legend(legend++, e + ", " + std::to_string(count) + " contact(s)", colour, dash);
+    }
+  return c.done();
+}
+
+std::string successByCountSvg(const std::vector<SweepRow>& rows,
+                              const std::vector<std::string>& estimators) {
+  std::map<std::string, std::map<int, std::pair<int, int>>> m;  // estimator -> count -> found/n
+  int lo = 1, hi = 1;
+  for (const auto& r : rows) {
+    if (!valid(r)) continue;
+    auto& v = m[r.estimator][r.count];
+    ++v.second;
+    v.first += r.found;
+    hi = std::max(hi, r.count);
+  }
+  Chart c("Success (point found on the true link) against contact count", "contacts per trial",
+          "found (%)", lo - 0.5, hi + 0.5, ticks(lo, hi));
+  int legend = 0;
+  for (const auto& e : estimators) {
+    if (!m.count(e)) continue;
+    std::vector<std::pair<double, double>> pts;
+    for (const auto& [count, v] : m[e])
+      pts.emplace_back(count, static_cast<double>(v.first) / v.second);
+    const std::string colour = kColours[indexOf(estimators, e) % 8];
+    c.line(pts, colour, "", true);
+    c.legend(legend++, e, colour, "");
+  }
+  return c.done();
+}
+
+std::string successByForceSvg(const std::vector<SweepRow>& rows,
+                              const std::vector<std::string>& estimators, double f_min,
+                              double f_max) {
+  const int bins = 8;
+  if (!(f_max > f_min)) f_max = f_min + 1.0;
+  std::map<std::string, std::vector<std::pair<int, int>>> m;
+  for (const auto& r : rows) {
+    if (!valid(r) || r.link.empty()) continue;
+    auto& v = m[r.estimator];
+    v.resize(bins);
+    const double f = r.f_W.norm();
+    const int b = std::clamp(static_cast<int>((f - f_min) / (f_max - f_min) * bins), 0, bins - 1);
+    ++v[b].second;
+    v[b].first += r.found;
+  }
+  Chart c("Success (point found on the true link) against force magnitude", "force (N)",
+          "found (%)", f_min, f_max, ticks(f_min, f_max));
+  int legend = 0;
+  for (const auto& e : estimators) {
+    if (!m.count(e)) continue;
+    std::vector<std::pair<double, double>> pts;
+    for (int b = 0; b < bins; ++b)
+      if (m[e][b].second > 0)
+        pts.emplace_back(f_min + (b + 0.5) * (f_max - f_min) / bins,
+                         static_cast<double>(m[e][b].first) / m[e][b].second);
+    const std::string colour = kColours[indexOf(estimators, e) % 8];
+    c.line(pts, colour, "", true);
+    c.legend(legend++, e, colour, "");
+  }
+  return c.done();
+}
+
+std::string isolabilitySvg(const RobotModel& robot, const std::vector<SweepRow>& rows,
+                           const std::string& estimator) {
+  std::map<std::string, std::pair<int, int>> by_link;
+  for (const auto& r : rows)
+    if (valid(r) && r.estimator == estimator && !r.link.empty()) {
+      auto& v = by_link[r.link];
+      ++v.second;
+      v.first += r.isolated;
+    }
+  RobotPlotData d;
+  d.title = "Isolability map (" + estimator + "): isolation rate per link";
+  d.q = Eigen::VectorXd::Zero(robot.dof());
+  d.X_WB.translation().z() = 0.0;
+  d.body_fill.assign(robot.bodies.size(), "");
+  for (size_t b = 0; b < robot.bodies.size(); ++b) {
+    const auto it = by_link.find(robot.bodies[b].name);
+    if (it == by_link.end()) continue;
+    // Red (0 %) through yellow to green (100 %).
+    const double rate = static_cast<double>(it->second.first) / it->second.second;
+    const int red = static_cast<int>(std::lround(rate < 0.5 ? 215 : 215 - (rate - 0.5) * 2 * 170));
+    const int green = static_cast<int>(std::lround(rate < 0.5 ? 48 + rate * 2 * 160 : 208));
+    char buf[16];
+    std::snprintf(buf, sizeof(buf), "#%02x%02x40", red, green);
+    d.body_fill[b] = buf;
+  }
+  d.caption = {
+      "links coloured by the share of their contacts isolated to them: red 0 %, yellow "
+      "50 %, green 100 %;",
+      "grey: no contact drawn on the link (zero posture shown)"};
+  return robotPlotSvg(robot, d);
+}
+
+}  // namespace proprio::detail
