@@ -9,7 +9,7 @@ target_include_directories(proprio_experiments
 target_compile_options(proprio_experiments PRIVATE ${PROPRIO_WARNINGS})
 target_compile_definitions(proprio_experiments PRIVATE PROPRIO_MODELS_DIR="${PROPRIO_MODELS_DIR}")
 target_link_libraries(proprio_experiments PUBLIC proprio::core
-  PRIVATE yaml-cpp nlohmann_json::nlohmann_json)
+  PRIVATE yaml-cpp nlohmann_json::nlohmann_json proprio::multicontact proprio::solvers)
 
 add_executable(proprio cli/main.cpp)
 target_compile_options(proprio PRIVATE ${PROPRIO_WARNINGS})

@@ -5,6 +5,7 @@
 
 #include <Eigen/Core>
 #include <iosfwd>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -74,6 +75,11 @@ std::string writeSweepOutputs(const std::string& dir, const SweepMeta& meta,
 /// Reads a folder written by writeSweepOutputs. @throws SweepError naming the file.
 void readSweepOutputs(const std::string& dir, SweepMeta* meta, std::vector<SweepRow>* rows,
                       std::vector<SweepTiming>* timing);
+
+/// The `multi` estimator (sweep_multi.cpp). @throws std::invalid_argument for a bad option or an
+/// unknown solver (naming it).
+std::unique_ptr<SweepEstimator> makeMultiSweepEstimator(const SweepEstimatorSpec& spec,
+                                                        const SweepEstimatorContext& context);
 
 /// The figures (SVG text).
 std::string pointErrorCdfSvg(const std::vector<SweepRow>& rows,

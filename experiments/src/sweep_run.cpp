@@ -95,9 +95,11 @@ class SingleEstimator : public SweepEstimator {
 
 std::map<std::string, SweepEstimatorFactory>& registry() {
   static std::map<std::string, SweepEstimatorFactory> r{
-      {"single", [](const SweepEstimatorSpec& spec, const SweepEstimatorContext& ctx) {
+      {"single",
+       [](const SweepEstimatorSpec& spec, const SweepEstimatorContext& ctx) {
          return std::unique_ptr<SweepEstimator>(new SingleEstimator(spec, ctx));
-       }}};
+       }},
+      {"multi", detail::makeMultiSweepEstimator}};
   return r;
 }
 

@@ -1,0 +1,350 @@
+// `proprio sweep`: the sweep file's refusals, exact static frames (the observer recovers the drawn
+// contacts), reproducibility over jobs and shards (byte-identical results.csv), a throwing
+// estimator, Ctrl-C, the multi-contact estimator, the dynamic mode.
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <map>
+#include <sstream>
+#include <string>
+
+#include "proprio/experiments/csv.h"
+#include "proprio/experiments/sweep.h"
+#include "support/test_support.h"
+
+namespace proprio {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string sweepText(const std::string& body) {
+  return "robot:\n  urdf: " + test::ownModelUrdf() + "\n" + body;
+}
+
+const char* kStatic = R"(trials: 48
+seed: 11
+contacts:
+  counts: {1: 0.5, 2: 0.5}
+  links: ["*elbow_link", "*shoulder_roll_link", "*wrist*", head_link]
+  force: {min: 10, max: 40, direction: push, cone: 30}
+postures:
+  named:
+    arms_forward: {r_shoulder_pitch: -0.5, l_shoulder_pitch: -0.5, r_elbow: -0.5, l_elbow: -0.5}
+  random: {share: 0.5, fraction: 0.3}
+estimators:
+  - {name: robust, type: single, observer: {isolation: robust, selection: push, rows: all}}
+  - {name: paper, type: single, observer: {isolation: paper, selection: push}}
+)";
+
+std::string writeSweep(const std::string& dir, const std::string& text) {
+  const std::string path = dir + "/sweep.yaml";
+  test::writeFile(path, text);
+  return path;
+}
+
+SweepResult run(const std::string& path, const std::string& out, int jobs = 1, Shard shard = {}) {
+  SweepOptions o;
+  o.out_dir = out;
+  o.jobs = jobs;
+  o.shard = shard;
+  o.progress = false;
+  o.plots = false;
+  std::ostringstream sink;
+  o.summary_stream = &sink;
+  return runSweepFile(path, o);
+}
+
+std::string refusal(const std::string& text) {
+  try {
+    parseSweepString(text, "bad.yaml", "/tmp");
+  } catch (const SweepError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(Sweep, RefusesBadFilesNamingTheKeyAndLine) {
+  const std::string unknown =
+      refusal(sweepText("trials: 3\ntrails: 4\nestimators: [{type: single}]\n"));
+  EXPECT_NE(unknown.find("bad.yaml:4: trails: unknown key"), std::string::npos) << unknown;
+  EXPECT_NE(unknown.find("did you mean 'trials'"), std::string::npos) << unknown;
+  const std::string type = refusal(sweepText("trials: 3\nestimators:\n  - {type: singel}\n"));
+  EXPECT_NE(type.find("bad.yaml:5: estimators[0].type: unknown estimator 'singel'"),
+            std::string::npos)
+      << type;
+  EXPECT_NE(type.find("did you mean 'single'"), std::string::npos) << type;
+  const std::string cone = refusal(
+      sweepText("trials: 3\ncontacts: {force: {cone: 95}}\nestimators: [{type: single}]\n"));
+  EXPECT_NE(cone.find("contacts.force.cone"), std::string::npos) << cone;
+  const std::string count =
+      refusal(sweepText("trials: 3\ncontacts: {counts: {0: 1}}\nestimators: [{type: single}]\n"));
+  EXPECT_NE(count.find("contacts.counts.0: expected a contact count from 1 to 8"),
+            std::string::npos)
+      << count;
+  const std::string obs = refusal(
+      sweepText("trials: 3\nestimators:\n  - {type: single, observer: {isolation: robus}}\n"));
+  EXPECT_NE(obs.find("bad.yaml:5: estimators[0].observer.isolation"), std::string::npos) << obs;
+  const std::string twice =
+      refusal(sweepText("trials: 3\nestimators: [{type: single}, {type: single}]\n"));
+  EXPECT_NE(twice.find("estimator 'single' given twice"), std::string::npos) << twice;
+}
+
+TEST(Sweep, RefusesBadShards) {
+  for (const char* bad : {"5/4", "4/4", "1/0", "a/b", "3", "-1/4"}) {
+    try {
+      parseShard(bad);
+      ADD_FAILURE() << bad << " accepted";
+    } catch (const SweepError& e) {
+      EXPECT_NE(std::string(e.what()).find(std::string("'") + bad + "'"), std::string::npos)
+          << e.what();
+    }
+  }
+  EXPECT_EQ(parseShard("3/4").index, 3);
+  EXPECT_EQ(parseShard("3/4").count, 4);
+}
+
+TEST(Sweep, RefusesUnknownLinksAndSolversAtSetUp) {
+  const std::string dir = test::makeTempDir("sweep-refuse");
+  const std::string link = writeSweep(
+      dir,
+      sweepText("trials: 3\ncontacts: {links: [r_elbw_link]}\nestimators: [{type: single}]\n"));
+  try {
+    run(link, dir + "/out");
+    ADD_FAILURE() << "unknown link accepted";
+  } catch (const SweepError& e) {
+    EXPECT_NE(std::string(e.what()).find("contacts.links[0]: no link"), std::string::npos)
+        << e.what();
+    EXPECT_NE(std::string(e.what()).find("did you mean 'r_elbow_link'"), std::string::npos)
+        << e.what();
+  }
+  const std::string solver =
+      writeSweep(dir, sweepText("trials: 3\nestimators: [{type: multi, solver: nosuchsolver}]\n"));
+  try {
+    run(solver, dir + "/out");
+    ADD_FAILURE() << "unknown solver accepted";
+  } catch (const SweepError& e) {
+    EXPECT_NE(std::string(e.what()).find("nosuchsolver"), std::string::npos) << e.what();
+  }
+  EXPECT_FALSE(fs::exists(dir + "/out/results.csv")) << "nothing is written before set-up";
+}
+
+// Perfect measurements: where the observer finds a drawn single contact on its link, it finds
+// its force and point to rounding (the synthetic frame holds exactly J^T f), and every drawn
+// force lies in the requested range.
+TEST(Sweep, StaticFramesCarryTheDrawnContactsExactly) {
+  const std::string dir = test::makeTempDir("sweep-static");
+  const SweepResult r = run(writeSweep(dir, sweepText(kStatic)), dir + "/out");
+  EXPECT_TRUE(r.complete);
+  EXPECT_EQ(r.trials_done, 48);
+  const CsvTable t = readCsv(dir + "/out/results.csv");
+  int singles = 0, found = 0;
+  for (size_t i = 0; i < t.rows.size(); ++i) {
+    ASSERT_NE(t.text(i, "cause"), "invalid_trial") << t.text(i, "note");
+    const double f = std::hypot(t.number(i, "fx"), t.number(i, "fy"), t.number(i, "fz"));
+    EXPECT_GE(f, 10.0 - 1e-9);
+    EXPECT_LE(f, 40.0 + 1e-9);
+    EXPECT_EQ(t.number(i, "trial"), static_cast<double>(i < 48 ? i / 2 : 24 + (i - 48) / 4))
+        << "rows sorted by trial, then contact, then estimator";
+    if (t.text(i, "count") != "1" || t.text(i, "estimator") != "robust") continue;
+    ++singles;
+    if (t.text(i, "found") != "1") continue;
+    ++found;
+    EXPECT_LT(t.number(i, "force_error"), 1e-6);
+    EXPECT_LT(t.number(i, "point_error"), 1e-6);
+  }
+  EXPECT_EQ(singles, 24);
+  EXPECT_GE(found, 18) << "the robust observer finds most single arm and head contacts";
+  const std::string md = test::readFile(dir + "/out/summary.md");
+  EXPECT_NE(md.find("| 1 | robust | 24 |"), std::string::npos) << md;
+}
+
+TEST(Sweep, JobsAndShardsGiveTheSameBytes) {
+  const std::string dir = test::makeTempDir("sweep-repro");
+  const std::string path = writeSweep(dir, sweepText(kStatic));
+  run(path, dir + "/one");
+  run(path, dir + "/two", 2);
+  std::vector<std::string> shards;
+  for (int k = 0; k < 4; ++k) {
+    shards.push_back(dir + "/shard" + std::to_string(k));
+    run(path, shards.back(), 1, {k, 4});
+  }
+  std::ostringstream sink;
+  const SweepResult m = mergeSweeps(shards, dir + "/merged", false, &sink);
+  EXPECT_TRUE(m.complete);
+  const std::string one = test::readFile(dir + "/one/results.csv");
+  ASSERT_GT(one.size(), 1000u);
+  EXPECT_EQ(one, test::readFile(dir + "/two/results.csv"));
+  EXPECT_EQ(one, test::readFile(dir + "/merged/results.csv"));
+  EXPECT_NE(one, test::readFile(dir + "/shard0/results.csv"));
+  // A shard merged twice is refused.
+  try {
+    mergeSweeps({shards[0], shards[0]}, dir + "/twice", false, &sink);
+    ADD_FAILURE() << "a trial in two folders accepted";
+  } catch (const SweepError& e) {
+    EXPECT_NE(std::string(e.what()).find("trial 0 is in both"), std::string::npos) << e.what();
+  }
+}
+
+// An estimator that throws on its third trial.
+class Flaky : public SweepEstimator {
+ public:
+  void reset() override { ++resets_; }
+  void update(const SensorFrame&, SweepOutput* out) override {
+    if (resets_ == 3) throw std::runtime_error("flaky estimator gives up, on purpose");
+    out->detected = false;
+    out->contacts.clear();
+  }
+
+ private:
+  int resets_ = 0;
+};
+
+TEST(Sweep, AThrowingEstimatorFailsItsTrialAndTheSweepGoesOn) {
+  registerSweepEstimator("flaky", [](const SweepEstimatorSpec&, const SweepEstimatorContext&) {
+    return std::unique_ptr<SweepEstimator>(new Flaky);
+  });
+  EXPECT_THROW(registerSweepEstimator("flaky", nullptr), std::invalid_argument);
+  const std::string dir = test::makeTempDir("sweep-flaky");
+  const std::string path = writeSweep(
+      dir, sweepText("trials: 6\nestimators:\n  - {type: flaky}\n  - {name: robust, type: single, "
+                     "observer: {isolation: robust}}\n"));
+  const SweepResult r = run(path, dir + "/out");
+  EXPECT_TRUE(r.complete);
+  const CsvTable t = readCsv(dir + "/out/results.csv");
+  ASSERT_EQ(t.rows.size(), 12u);
+  for (size_t i = 0; i < t.rows.size(); ++i) {
+    const bool flaky = t.text(i, "estimator") == "flaky";
+    const bool third = t.text(i, "trial") == "2";
+    EXPECT_EQ(t.text(i, "cause") == "error", flaky && third) << i;
+    if (flaky && third) {
+      EXPECT_EQ(t.text(i, "note"), "flaky estimator gives up; on purpose");
+    } else if (flaky) {
+      EXPECT_EQ(t.text(i, "cause"), "not_detected");
+    }
+  }
+  const std::string json = test::readFile(dir + "/out/summary.json");
+  EXPECT_NE(json.find("\"error\": 1"), std::string::npos) << json;
+}
+
+// Stops the sweep (as Ctrl-C does) when it has seen 20 trials.
+volatile bool g_stop = false;
+class Stopper : public SweepEstimator {
+ public:
+  void reset() override {
+    if (++resets_ == 20) g_stop = true;
+  }
+  void update(const SensorFrame&, SweepOutput* out) override { out->detected = false; }
+
+ private:
+  int resets_ = 0;
+};
+
+TEST(Sweep, StopLeavesAValidPartialResult) {
+  registerSweepEstimator("stopper", [](const SweepEstimatorSpec&, const SweepEstimatorContext&) {
+    return std::unique_ptr<SweepEstimator>(new Stopper);
+  });
+  const std::string dir = test::makeTempDir("sweep-stop");
+  const std::string path =
+      writeSweep(dir, sweepText("trials: 100000\nestimators: [{type: stopper}]\n"));
+  SweepOptions o;
+  o.out_dir = dir + "/out";
+  o.progress = false;
+  o.plots = false;
+  o.stop = &g_stop;
+  std::ostringstream sink;
+  o.summary_stream = &sink;
+  const SweepResult r = runSweepFile(path, o);
+  EXPECT_FALSE(r.complete);
+  EXPECT_GE(r.trials_done, 19);
+  EXPECT_LT(r.trials_done, 100);
+  const CsvTable t = readCsv(dir + "/out/results.csv");
+  EXPECT_EQ(static_cast<int>(t.rows.size()), r.trials_done);
+  for (size_t i = 0; i < t.rows.size(); ++i)
+    EXPECT_EQ(t.number(i, "trial"), static_cast<double>(i));
+  EXPECT_NE(test::readFile(dir + "/out/sweep.json").find("\"complete\": false"), std::string::npos);
+  EXPECT_NE(sink.str().find("PARTIAL"), std::string::npos);
+  const SweepResult m = mergeSweeps({dir + "/out"}, dir + "/merged", false, &sink);
+  EXPECT_FALSE(m.complete);
+  EXPECT_EQ(test::readFile(dir + "/merged/results.csv"), test::readFile(dir + "/out/results.csv"));
+}
+
+// The real Ctrl-C: SIGINT to the command, which exits with 130 and a valid partial result (how
+// many trials are done depends on how loaded the machine is).
+TEST(Sweep, InterruptLeavesAValidPartialResult) {
+  const std::string dir = test::makeTempDir("sweep-interrupt");
+  std::string text = sweepText(kStatic);
+  text.replace(text.find("trials: 48"), 10, "trials: 5000000");
+  const std::string path = writeSweep(dir, text);
+  const std::string cmd = "timeout --preserve-status -s INT 5 " + std::string(PROPRIO_CLI) +
+                          " sweep " + path + " --out " + dir + "/out --no-progress --no-plots > " +
+                          dir + "/log.txt 2>&1";
+  const int status = std::system(cmd.c_str());
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 130) << test::readFile(dir + "/log.txt");
+  const CsvTable t = readCsv(dir + "/out/results.csv");
+  EXPECT_EQ(t.columns.size(), 23u);
+  EXPECT_NE(test::readFile(dir + "/out/sweep.json").find("\"complete\": false"), std::string::npos);
+  EXPECT_NE(test::readFile(dir + "/log.txt").find("PARTIAL"), std::string::npos);
+}
+
+TEST(Sweep, MultiContactEstimatorPlugsIn) {
+  const std::string dir = test::makeTempDir("sweep-multi");
+  const std::string path = writeSweep(dir, sweepText(R"(trials: 16
+seed: 3
+contacts:
+  counts: [2]
+  links: ["*elbow_link", "*wrist*"]
+postures:
+  named:
+    arms_forward: {r_shoulder_pitch: -0.5, l_shoulder_pitch: -0.5, r_elbow: -0.5, l_elbow: -0.5}
+estimators:
+  - {name: single, type: single, observer: {isolation: robust, selection: push}}
+  - {name: multi, type: multi, solver: ceres, observer: {isolation: robust}}
+)"));
+  run(path, dir + "/one");
+  run(path, dir + "/two", 2);
+  EXPECT_EQ(test::readFile(dir + "/one/results.csv"), test::readFile(dir + "/two/results.csv"));
+  const CsvTable t = readCsv(dir + "/one/results.csv");
+  std::map<std::string, int> isolated;
+  for (size_t i = 0; i < t.rows.size(); ++i) {
+    EXPECT_NE(t.text(i, "cause"), "error") << t.text(i, "note");
+    isolated[t.text(i, "estimator")] += t.text(i, "isolated") == "1";
+  }
+  EXPECT_EQ(t.rows.size(), 64u);
+  // Two contacts on two arms: one point contact explains at most one of them.
+  EXPECT_LE(isolated["single"], 16);
+  EXPECT_GT(isolated["multi"], isolated["single"]);
+}
+
+TEST(Sweep, DynamicTrialsRunThePlant) {
+  const std::string dir = test::makeTempDir("sweep-dynamic");
+  const std::string path = writeSweep(dir, sweepText(R"(trials: 2
+seed: 5
+mode: dynamic
+contacts:
+  links: ["*elbow_link"]
+  force: {min: 20, max: 30}
+postures:
+  named:
+    arms_forward: {r_shoulder_pitch: -0.5, l_shoulder_pitch: -0.5, r_elbow: -0.5, l_elbow: -0.5}
+dynamic: {settle: 0.3, quiet: 0.2, ramp: 0.1, hold: 0.3}
+estimators:
+  - {name: robust, type: single, observer: {isolation: robust, selection: push}}
+)"));
+  const SweepResult r = run(path, dir + "/out");
+  EXPECT_TRUE(r.complete);
+  const CsvTable t = readCsv(dir + "/out/results.csv");
+  ASSERT_EQ(t.rows.size(), 2u);
+  for (size_t i = 0; i < t.rows.size(); ++i) {
+    EXPECT_EQ(t.text(i, "mode"), "dynamic");
+    EXPECT_EQ(t.text(i, "isolated"), "1") << t.text(i, "cause") << " " << t.text(i, "note");
+    EXPECT_LT(t.number(i, "force_error"), 3.0);
+  }
+}
+
+}  // namespace
+}  // namespace proprio
