@@ -8,8 +8,8 @@ PACKAGES=(
   build-essential cmake pkg-config git clang-format
   libsimbody-dev libeigen3-dev libfcl-dev coinor-libipopt-dev libassimp-dev
   liburdfdom-dev libqhull-dev libtinyxml-dev libyaml-cpp-dev nlohmann-json3-dev libcli11-dev
-  libspdlog-dev libgtest-dev libgmock-dev libbenchmark-dev
-  slurm-wlm munge libceres-dev
+  libspdlog-dev libgtest-dev libgmock-dev libbenchmark-dev libceres-dev
+  slurm-wlm munge
 )
 
 missing=()
