@@ -2,14 +2,23 @@
 file(GLOB PROPRIO_EXPERIMENTS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
 add_library(proprio_experiments SHARED ${PROPRIO_EXPERIMENTS_SOURCES})
 add_library(proprio::experiments ALIAS proprio_experiments)
+# view.html's template (HTML, CSS and the page's JavaScript), embedded as a string literal.
+add_custom_command(OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/generated/view_page.inc
+  COMMAND ${CMAKE_COMMAND} -DIN=${CMAKE_CURRENT_SOURCE_DIR}/src/view_page.html
+          -DOUT=${CMAKE_CURRENT_BINARY_DIR}/generated/view_page.inc
+          -P ${PROJECT_SOURCE_DIR}/cmake/embed_text.cmake
+  DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/view_page.html ${PROJECT_SOURCE_DIR}/cmake/embed_text.cmake
+  COMMENT "Embedding view_page.html")
+target_sources(proprio_experiments PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated/view_page.inc)
+target_include_directories(proprio_experiments PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
 set_target_properties(proprio_experiments PROPERTIES EXPORT_NAME experiments)
 target_include_directories(proprio_experiments
   PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
          $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_compile_options(proprio_experiments PRIVATE ${PROPRIO_WARNINGS})
 target_compile_definitions(proprio_experiments PRIVATE PROPRIO_MODELS_DIR="${PROPRIO_MODELS_DIR}")
-target_link_libraries(proprio_experiments PUBLIC proprio::core
-  PRIVATE yaml-cpp nlohmann_json::nlohmann_json proprio::multicontact proprio::solvers)
+target_link_libraries(proprio_experiments PUBLIC proprio::core proprio::multicontact proprio::solvers
+  PRIVATE yaml-cpp nlohmann_json::nlohmann_json)
 
 add_executable(proprio cli/main.cpp)
 target_compile_options(proprio PRIVATE ${PROPRIO_WARNINGS})

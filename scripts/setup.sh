@@ -10,6 +10,7 @@ PACKAGES=(
   liburdfdom-dev libqhull-dev libtinyxml-dev libyaml-cpp-dev nlohmann-json3-dev libcli11-dev
   libspdlog-dev libgtest-dev libgmock-dev libbenchmark-dev libceres-dev
   slurm-wlm munge
+  libjs-three chromium
 )
 
 missing=()
