@@ -5,6 +5,7 @@
 
 #include <Eigen/Core>
 #include <iosfwd>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -80,6 +81,10 @@ void readSweepOutputs(const std::string& dir, SweepMeta* meta, std::vector<Sweep
 /// unknown solver (naming it).
 std::unique_ptr<SweepEstimator> makeMultiSweepEstimator(const SweepEstimatorSpec& spec,
                                                         const SweepEstimatorContext& context);
+
+/// Isolation rate per true link (body name) of one estimator.
+std::map<std::string, double> isolationRates(const std::vector<SweepRow>& rows,
+                                             const std::string& estimator);
 
 /// The figures (SVG text).
 std::string pointErrorCdfSvg(const std::vector<SweepRow>& rows,

@@ -17,6 +17,7 @@
 #include "proprio/experiments/csv.h"
 #include "proprio/experiments/plots.h"
 #include "proprio/experiments/sweep.h"
+#include "proprio/experiments/view.h"
 #include "sweep_internal.h"
 
 namespace proprio::detail {
@@ -226,6 +227,19 @@ nlohmann::json metaJson(const SweepMeta& m) {
 
 }  // namespace
 
+std::map<std::string, double> isolationRates(const std::vector<SweepRow>& rows,
+                                             const std::string& estimator) {
+  std::map<std::string, std::pair<int, int>> n;
+  for (const auto& r : rows)
+    if (r.cause != "invalid_trial" && r.estimator == estimator && !r.link.empty()) {
+      ++n[r.link].second;
+      n[r.link].first += r.isolated;
+    }
+  std::map<std::string, double> rate;
+  for (const auto& [link, v] : n) rate[link] = static_cast<double>(v.first) / v.second;
+  return rate;
+}
+
 std::string SweepRow::csvLine() const {
   std::string l = std::to_string(trial) + ',' + robot + ',' + mode + ',' + std::to_string(count) +
                   ',' + std::to_string(contact) + ',' + posture + ',' + link;
@@ -276,10 +290,21 @@ std::string writeSweepOutputs(const std::string& dir, const SweepMeta& meta,
     writeText(fs::path(dir) / "success_by_count.svg", successByCountSvg(rows, meta.estimators));
     writeText(fs::path(dir) / "success_by_force.svg",
               successByForceSvg(rows, meta.estimators, meta.force_min, meta.force_max));
-    for (const auto& e : meta.estimators)
+    for (const auto& e : meta.estimators) {
       writeText(fs::path(dir) / ("isolability_" + e + ".svg"), isolabilitySvg(robot, rows, e));
-    // The 3-D page (view.html, branch i12) goes here: an isolability-map call with link -> rate
-    // per estimator, from summary.json's "links".
+      // The same map in 3-D (view.html's page). Without three.js the sweep's results stand; the
+      // page is left out with a note.
+      IsolabilityMapData map;
+      map.title = "Isolability map (" + e + ")";
+      map.rate = isolationRates(rows, e);
+      map.table = md;
+      try {
+        writeIsolabilityMap((fs::path(dir) / ("isolability_" + e + ".html")).string(), robot, map);
+      } catch (const std::runtime_error& ex) {
+        std::cerr << "proprio sweep: isolability_" << e << ".html not written: " << ex.what()
+                  << "\n";
+      }
+    }
   }
   return md;
 }

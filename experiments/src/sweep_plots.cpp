@@ -217,23 +217,17 @@ std::string successByForceSvg(const std::vector<SweepRow>& rows,
 
 std::string isolabilitySvg(const RobotModel& robot, const std::vector<SweepRow>& rows,
                            const std::string& estimator) {
-  std::map<std::string, std::pair<int, int>> by_link;
-  for (const auto& r : rows)
-    if (valid(r) && r.estimator == estimator && !r.link.empty()) {
-      auto& v = by_link[r.link];
-      ++v.second;
-      v.first += r.isolated;
-    }
+  const std::map<std::string, double> rates = isolationRates(rows, estimator);
   RobotPlotData d;
   d.title = "Isolability map (" + estimator + "): isolation rate per link";
   d.q = Eigen::VectorXd::Zero(robot.dof());
   d.X_WB.translation().z() = 0.0;
   d.body_fill.assign(robot.bodies.size(), "");
   for (size_t b = 0; b < robot.bodies.size(); ++b) {
-    const auto it = by_link.find(robot.bodies[b].name);
-    if (it == by_link.end()) continue;
+    const auto it = rates.find(robot.bodies[b].name);
+    if (it == rates.end()) continue;
     // Red (0 %) through yellow to green (100 %).
-    const double rate = static_cast<double>(it->second.first) / it->second.second;
+    const double rate = it->second;
     const int red = static_cast<int>(std::lround(rate < 0.5 ? 215 : 215 - (rate - 0.5) * 2 * 170));
     const int green = static_cast<int>(std::lround(rate < 0.5 ? 48 + rate * 2 * 160 : 208));
     char buf[16];

@@ -457,27 +457,27 @@ class Worker {
     }
   }
 
-  /// Sets the workspace to the trial's posture with the root level and the soles on z = 0
-  /// (origin midway between the feet), and caches the body poses.
+  /// Sets the workspace to the trial's posture (root at the origin, level: the residual and the
+  /// wrenches' moments about the base origin do not depend on where the base is) and caches the
+  /// body poses in W, where the soles are on z = 0 and the origin is midway between the feet.
   void place(Trial* t) {
     RobotState x = RobotState::zero(w_.robot);
     x.q = t->q;
     setState(*w_.mb, ws_, x);
     poses_.resize(w_.robot.bodies.size());
+    for (size_t b = 0; b < poses_.size(); ++b) poses_[b] = calcBodyPose(*w_.mb, ws_, b);
     double zmin = std::numeric_limits<double>::infinity();
     Eigen::Vector3d mid = Eigen::Vector3d::Zero();
     for (int f : w_.foot_bodies) {
-      const Eigen::Isometry3d X = calcBodyPose(*w_.mb, ws_, f);
-      for (const auto& v : w_.robot.bodies[f].hull_B.vertices) zmin = std::min(zmin, (X * v).z());
-      mid += X.translation();
+      for (const auto& v : w_.robot.bodies[f].hull_B.vertices)
+        zmin = std::min(zmin, (poses_[f] * v).z());
+      mid += poses_[f].translation();
     }
     mid /= std::max<size_t>(1, w_.foot_bodies.size());
     if (!std::isfinite(zmin)) zmin = mid.z();
-    x.X_WB.translation() = Eigen::Vector3d(-mid.x(), -mid.y(), -zmin);
-    setState(*w_.mb, ws_, x);
-    t->X_WB = x.X_WB;
-    state_ = x;
-    for (size_t b = 0; b < poses_.size(); ++b) poses_[b] = calcBodyPose(*w_.mb, ws_, b);
+    t->X_WB = Eigen::Isometry3d::Identity();
+    t->X_WB.translation() = Eigen::Vector3d(-mid.x(), -mid.y(), -zmin);
+    for (auto& X : poses_) X = t->X_WB * X;
   }
 
   /// Not inside another body's cover (crossing parity along a fixed skew ray) and above the floor.
@@ -688,7 +688,7 @@ class Worker {
     feet_contact_.resize(feet_.size());
     SensorFrame with, without;
     holdingFrame(t, true, &with);
-    holdingFrame(t, false, &without);
+    if (quiet_samples_ > 0) holdingFrame(t, false, &without);
     // Per-trial torque bias and the part of the load that stiction holds (unseen by the motor).
     Eigen::VectorXd bias(w_.robot.dof());
     for (Eigen::Index i = 0; i < bias.size(); ++i)
@@ -875,7 +875,6 @@ class Worker {
   std::vector<std::unique_ptr<SweepEstimator>> estimators_;
   std::vector<SweepOutput> outputs_;
   int quiet_samples_ = 0;
-  RobotState state_;
   std::vector<Eigen::Isometry3d> poses_;
   std::vector<LineCrossing> crossings_;
   std::vector<AppliedWrench> wrenches_;

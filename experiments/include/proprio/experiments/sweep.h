@@ -75,7 +75,7 @@ struct Sweep {
   double model_error = 0.0;  ///< percent (the observer's model; one draw from `seed`)
   /// Joint friction (plant in dynamic mode; hidden torque in static mode); "*" = every joint.
   std::map<std::string, JointFriction> friction;
-  int window = 4;       ///< static: samples of the stationary window each estimator sees
+  int window = 2;       ///< static: samples of the stationary window each estimator sees
   double rate = 200.0;  ///< Hz (observer; the plant in dynamic mode)
   double settle = 0.5, quiet = 0.3, ramp = 0.2, hold = 0.5;  ///< dynamic phases, s
   std::vector<SweepEstimatorSpec> estimators;

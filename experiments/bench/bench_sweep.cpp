@@ -1,0 +1,79 @@
+// Sweep rates on the project's humanoid, as `proprio sweep` prints them: trials per CPU second of
+// the trial loop (process CPU time, which a shared machine distorts less than wall time), one job.
+//  - BM_SweepStaticSingle: single contacts, the robust single-contact observer (goal 10,000/s).
+//  - BM_SweepStaticPairMulti: two contacts, the multi-contact estimator with Ceres (goal 1,000/s).
+//  - BM_SweepDynamic: plant runs with one contact, the robust observer; rtf = simulated time per
+//    CPU second (goal 15).
+#include <benchmark/benchmark.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include "proprio/experiments/sweep.h"
+
+namespace {
+
+proprio::SweepResult runText(const std::string& name, const std::string& body) {
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("proprio-bench-" + name);
+  std::filesystem::create_directories(dir);
+  const std::string path = (dir / "sweep.yaml").string();
+  std::ofstream(path) << "robot:\n  urdf: " << PROPRIO_MODELS_DIR
+                      << "/proprio_humanoid/urdf/proprio_humanoid.urdf\n"
+                      << body;
+  proprio::SweepOptions o;
+  o.out_dir = (dir / "out").string();
+  o.progress = false;
+  o.plots = false;
+  std::ostringstream sink;
+  o.summary_stream = &sink;
+  return proprio::runSweepFile(path, o);
+}
+
+void report(benchmark::State& state, const proprio::SweepResult& r) {
+  state.counters["trials"] = r.trials_done;
+  state.counters["trials_per_cpu_s"] = r.trials_per_second;
+  state.counters["trials_per_wall_s"] = r.wall_seconds > 0 ? r.trials_done / r.wall_seconds : 0;
+}
+
+void BM_SweepStaticSingle(benchmark::State& state) {
+  for (auto _ : state)
+    report(state, runText("single", R"(trials: 5000
+contacts: {counts: [1]}
+estimators:
+  - {name: robust, type: single, observer: {isolation: robust, selection: push, rows: all}}
+)"));
+}
+BENCHMARK(BM_SweepStaticSingle)->Iterations(1)->Unit(benchmark::kSecond);
+
+void BM_SweepStaticPairMulti(benchmark::State& state) {
+  for (auto _ : state)
+    report(state, runText("pair", R"(trials: 500
+contacts: {counts: [2]}
+estimators:
+  - {name: multi, type: multi, solver: ceres, observer: {isolation: robust},
+     multicontact: {direction: push}}
+)"));
+}
+BENCHMARK(BM_SweepStaticPairMulti)->Iterations(1)->Unit(benchmark::kSecond);
+
+void BM_SweepDynamic(benchmark::State& state) {
+  const double per_trial = 0.5 + 0.3 + 0.2 + 0.5;  // settle, quiet, ramp, hold
+  for (auto _ : state) {
+    const proprio::SweepResult r = runText("dynamic", R"(trials: 6
+mode: dynamic
+contacts: {links: ["*elbow_link", "*wrist*", "*shoulder_roll_link"]}
+dynamic: {settle: 0.5, quiet: 0.3, ramp: 0.2, hold: 0.5}
+estimators:
+  - {name: robust, type: single, observer: {isolation: robust, selection: push}}
+)");
+    report(state, r);
+    state.counters["rtf_per_cpu"] =
+        r.cpu_seconds > 0 ? r.trials_done * per_trial / r.cpu_seconds : 0;
+  }
+}
+BENCHMARK(BM_SweepDynamic)->Iterations(1)->Unit(benchmark::kSecond);
+
+}  // namespace
