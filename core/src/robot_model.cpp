@@ -26,6 +26,16 @@ const char* toString(JointType type) {
   return "unknown";
 }
 
+const char* toString(InertiaRepair::Kind kind) {
+  switch (kind) {
+    case InertiaRepair::Kind::kMinimal:
+      return "minimal";
+    case InertiaRepair::Kind::kReplaced:
+      return "replaced";
+  }
+  return "unknown";
+}
+
 int RobotModel::dof() const {
   int n = 0;
   for (const auto& j : joints) n += j.isMimic() ? 0 : 1;

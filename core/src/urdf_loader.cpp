@@ -11,6 +11,8 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <limits>
+#include <locale>
 #include <mutex>
 #include <optional>
 #include <regex>
@@ -62,6 +64,28 @@ std::string attribute(const TiXmlElement& e, const char* name) {
   return v ? std::string(v) : std::string();
 }
 
+/// The numbers of a link's <inertial> (mass and the six inertia values) must be finite: urdfdom
+/// would read "nan" or "1e999" as zero or infinity without a word.
+void checkInertialNumbers(const TiXmlElement& link, const std::string& name,
+                          const std::string& file) {
+  const TiXmlElement* inertial = link.FirstChildElement("inertial");
+  if (inertial == nullptr) return;
+  const auto check = [&](const TiXmlElement* e, const char* attr, const char* unit) {
+    if (e == nullptr || e->Attribute(attr) == nullptr) return;
+    const std::string text = e->Attribute(attr);
+    std::istringstream in(text);
+    in.imbue(std::locale::classic());
+    double v = 0.0;
+    in >> v;
+    if (in.fail() || !(in >> std::ws).eof() || !std::isfinite(v))
+      throw LoadError(at(file, e->Row()) + ": link '" + name + "': <" + e->ValueStr() + " " + attr +
+                      "=\"" + text + "\"> is not a finite number (expected " + unit + ")");
+  };
+  check(inertial->FirstChildElement("mass"), "value", "a mass in kg");
+  for (const char* a : {"ixx", "ixy", "ixz", "iyy", "iyz", "izz"})
+    check(inertial->FirstChildElement("inertia"), a, "a moment of inertia in kg m^2");
+}
+
 XmlIndex preParse(const std::string& xml, const std::string& file) {
   TiXmlDocument doc;
   doc.Parse(xml.c_str());
@@ -86,6 +110,7 @@ XmlIndex preParse(const std::string& xml, const std::string& file) {
                       "' is defined twice (first at line " + std::to_string(index.link_line[name]) +
                       ")");
     links.push_back(name);
+    checkInertialNumbers(*e, name, file);
   }
   if (links.empty()) throw LoadError(at(file, robot->Row()) + ": robot has no <link>");
 
@@ -231,15 +256,21 @@ std::optional<fs::path> findInRosPackagePath(const std::string& name) {
   return std::nullopt;
 }
 
-enum class InertiaProblem { kNone, kZero, kNotPositiveDefinite, kTriangleInequality };
+enum class InertiaProblem { kNone, kZero, kNotFinite, kNotPositiveDefinite, kTriangleInequality };
+
+/// Principal moments below this fraction of the largest count as zero.
+constexpr double kPositiveEps = 1e-12;
+/// The minimal repair raises the principal moments, and the triangle inequality's slack, to this
+/// fraction of the largest moment.
+constexpr double kRepairFloor = 1e-9;
 
 InertiaProblem checkInertia(const Eigen::Matrix3d& I) {
-  if (!I.allFinite()) return InertiaProblem::kNotPositiveDefinite;
+  if (!I.allFinite()) return InertiaProblem::kNotFinite;
   if (I.isZero(0.0)) return InertiaProblem::kZero;
   const Eigen::Vector3d l = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(I).eigenvalues();
   const double scale = l.cwiseAbs().maxCoeff();
-  if (l[0] <= 1e-12 * scale) return InertiaProblem::kNotPositiveDefinite;
-  if (l[0] + l[1] < l[2] - 1e-6 * scale) return InertiaProblem::kTriangleInequality;
+  if (l[0] <= kPositiveEps * scale) return InertiaProblem::kNotPositiveDefinite;
+  if (l[0] + l[1] < l[2] - kPositiveEps * scale) return InertiaProblem::kTriangleInequality;
   return InertiaProblem::kNone;
 }
 
@@ -247,6 +278,8 @@ const char* describe(InertiaProblem p) {
   switch (p) {
     case InertiaProblem::kZero:
       return "is zero";
+    case InertiaProblem::kNotFinite:
+      return "is not finite";
     case InertiaProblem::kNotPositiveDefinite:
       return "is not positive definite";
     case InertiaProblem::kTriangleInequality:
@@ -255,6 +288,63 @@ const char* describe(InertiaProblem p) {
       break;
   }
   return "is valid";
+}
+
+/// The principal moments of the valid tensor nearest to one with principal moments `l` (ascending):
+/// the Euclidean projection of `l` onto {x : x_0 >= f, x_0 + x_1 - x_2 >= f}, f = kRepairFloor *
+/// l_2. The projection of a sorted vector onto this permutation-invariant convex set stays sorted,
+/// so these two constraints are the only ones that can be active; each active set's candidate is
+/// tried and the nearest feasible one kept.
+Eigen::Vector3d nearestValidMoments(const Eigen::Vector3d& l) {
+  const double f = kRepairFloor * l[2];
+  const Eigen::Vector3d n(1.0, 1.0, -1.0);
+  std::vector<Eigen::Vector3d> candidates;
+  candidates.push_back(l);
+  candidates.emplace_back(f, l[1], l[2]);
+  candidates.push_back(l + (f - n.dot(l)) / 3.0 * n);
+  candidates.emplace_back(f, 0.5 * (l[1] + l[2]), 0.5 * (l[1] + l[2]));
+  const double slop = 1e-12 * l[2];
+  const auto feasible = [&](const Eigen::Vector3d& x) {
+    return x.minCoeff() >= f - slop && x[0] + x[1] - x[2] >= f - slop &&
+           x[0] + x[2] - x[1] >= f - slop && x[1] + x[2] - x[0] >= f - slop;
+  };
+  Eigen::Vector3d best = Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN());
+  double best_d = std::numeric_limits<double>::infinity();
+  for (const auto& x : candidates) {
+    if (!feasible(x)) continue;
+    const double d = (x - l).squaredNorm();
+    if (d < best_d) {
+      best_d = d;
+      best = x;
+    }
+  }
+  return best;
+}
+
+/// The minimal repair of an invalid inertia `I` (in its own frame) when it is valid up to
+/// `tolerance` relative to its largest principal moment; nullopt when it is grossly invalid.
+/// `moments_before` / `moments_after` receive the principal moments (ascending).
+std::optional<Eigen::Matrix3d> repairMinimally(const Eigen::Matrix3d& I, double tolerance,
+                                               Eigen::Vector3d* moments_before,
+                                               Eigen::Vector3d* moments_after) {
+  if (!I.allFinite() || I.isZero(0.0)) return std::nullopt;
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(I);
+  const Eigen::Vector3d l = eig.eigenvalues();
+  if (!(l[2] > 0.0)) return std::nullopt;
+  if (l[0] < -tolerance * l[2] || l[0] + l[1] - l[2] < -tolerance * l[2]) return std::nullopt;
+  const Eigen::Vector3d x = nearestValidMoments(l);
+  if (!x.allFinite()) return std::nullopt;
+  const Eigen::Matrix3d V = eig.eigenvectors();
+  Eigen::Matrix3d out = V * x.asDiagonal() * V.transpose();
+  out = 0.5 * (out + out.transpose());
+  if (checkInertia(out) != InertiaProblem::kNone) return std::nullopt;
+  *moments_before = l;
+  *moments_after = x;
+  return out;
+}
+
+std::string vec(const Eigen::Vector3d& v) {
+  return "(" + num(v.x()) + " " + num(v.y()) + " " + num(v.z()) + ")";
 }
 
 struct MassPart {
@@ -513,7 +603,28 @@ class Builder {
     const InertiaProblem problem = checkInertia(I);
     if (problem == InertiaProblem::kNone) {
       part.I_PPcm_B = X_BI.linear() * I * X_BI.linear().transpose();
+      parts_[body].push_back(part);
+      return;
+    }
+    InertiaRepair repair;
+    repair.link = link.name;
+    repair.body = body;
+    repair.I_written = I;
+    const std::string what = "link '" + link.name + "' (" + at(file_, index_.linkLine(link.name)) +
+                             "): inertia (ixx=" + num(in.ixx) + " ixy=" + num(in.ixy) +
+                             " ixz=" + num(in.ixz) + " iyy=" + num(in.iyy) + " iyz=" + num(in.iyz) +
+                             " izz=" + num(in.izz) + ") of mass " + num(in.mass) + " kg " +
+                             describe(problem);
+    std::string action;
+    Eigen::Vector3d before, after;
+    if (const auto fixed = repairMinimally(I, options_.inertia_repair_tolerance, &before, &after)) {
+      repair.kind = InertiaRepair::Kind::kMinimal;
+      repair.I_used = *fixed;
+      action = " up to rounding (tolerance " + num(options_.inertia_repair_tolerance) +
+               " of the largest principal moment); repaired minimally: principal moments " +
+               vec(before) + " -> " + vec(after) + " kg m^2, principal axes kept";
     } else {
+      repair.kind = InertiaRepair::Kind::kReplaced;
       std::string replacement;
       Eigen::Matrix3d I_L;
       if (!cover_L.vertices.empty()) {
@@ -534,13 +645,17 @@ class Builder {
         replacement =
             "a solid sphere of radius " + num(kFallbackSphereRadius) + " m (it has no geometry)";
       }
-      part.I_PPcm_B = X_BL.linear() * I_L * X_BL.linear().transpose();
-      model_.warnings.push_back(
-          "link '" + link.name + "' (" + at(file_, index_.linkLine(link.name)) +
-          "): inertia (ixx=" + num(in.ixx) + " ixy=" + num(in.ixy) + " ixz=" + num(in.ixz) +
-          " iyy=" + num(in.iyy) + " iyz=" + num(in.iyz) + " izz=" + num(in.izz) + ") of mass " +
-          num(in.mass) + " kg " + describe(problem) + "; replaced by that of " + replacement);
+      const Eigen::Matrix3d R_LI = toIsometry(in.origin).linear();
+      repair.I_used = R_LI.transpose() * I_L * R_LI;
+      action = "; replaced by that of " + replacement;
     }
+    part.I_PPcm_B = X_BI.linear() * repair.I_used * X_BI.linear().transpose();
+    repair.change_frobenius = (repair.I_used - I).norm();
+    repair.relative_change = repair.change_frobenius / I.norm();
+    model_.warnings.push_back(what + action + "; the tensor changed by " +
+                              num(repair.change_frobenius) + " kg m^2 (Frobenius norm, " +
+                              num(repair.relative_change) + " of its own)");
+    model_.inertia_repairs.push_back(repair);
     parts_[body].push_back(part);
   }
 

@@ -89,6 +89,16 @@ std::string inspectText(const RobotModel& model) {
      << "  floating base: " << (model.floating_base ? "yes" : "no") << "\n\n"
      << "kinematic tree ([joint: type, coordinate] body  mass, triangles, hull faces):\n";
   if (!model.bodies.empty()) printBody(model, 0, 0, weldingJoints(model), os);
+  int minimal = 0;
+  for (const auto& r : model.inertia_repairs)
+    minimal += r.kind == InertiaRepair::Kind::kMinimal ? 1 : 0;
+  os << "\ninertia repairs: " << model.inertia_repairs.size() << " (" << minimal
+     << " minimal: valid up to rounding, nearest valid tensor; "
+     << model.inertia_repairs.size() - minimal << " replaced: grossly invalid, geometry's box)\n";
+  for (const auto& r : model.inertia_repairs)
+    os << "  - " << (r.kind == InertiaRepair::Kind::kMinimal ? "minimal " : "REPLACED") << " link "
+       << r.link << " (body " << model.bodies[r.body].name << "): changed by " << r.change_frobenius
+       << " kg m^2 (Frobenius), " << r.relative_change << " relative\n";
   os << "\nwarnings: " << model.warnings.size() << "\n";
   for (const auto& w : model.warnings) os << "  - " << w << "\n";
   return os.str();
@@ -104,17 +114,29 @@ std::string inspectJsonString(const RobotModel& model) {
   j["total_mass"] = s.total_mass;
   j["height"] = s.height;
   j["floating_base"] = model.floating_base;
+  const auto repairJson = [](const InertiaRepair& r) {
+    return nlohmann::ordered_json{{"link", r.link},
+                                  {"kind", toString(r.kind)},
+                                  {"change_frobenius", finiteOrNull(r.change_frobenius)},
+                                  {"relative_change", finiteOrNull(r.relative_change)}};
+  };
+  std::vector<nlohmann::ordered_json> body_repairs(model.bodies.size(),
+                                                   nlohmann::ordered_json::array());
+  for (const auto& r : model.inertia_repairs) body_repairs[r.body].push_back(repairJson(r));
   j["links"] = nlohmann::ordered_json::array();
-  for (const auto& b : model.bodies)
+  for (size_t b = 0; b < model.bodies.size(); ++b) {
+    const Body& body = model.bodies[b];
     j["links"].push_back(
-        {{"name", b.name},
-         {"mass", b.inertia.mass},
-         {"triangles", b.mesh_B.numTriangles()},
-         {"hull_faces", b.hull_B.numTriangles()},
-         {"merged_links", b.merged_links},
-         {"parent_joint", b.parent_joint >= 0
-                              ? nlohmann::ordered_json(model.joints[b.parent_joint].name)
-                              : nlohmann::ordered_json(nullptr)}});
+        {{"name", body.name},
+         {"mass", body.inertia.mass},
+         {"triangles", body.mesh_B.numTriangles()},
+         {"hull_faces", body.hull_B.numTriangles()},
+         {"merged_links", body.merged_links},
+         {"parent_joint", body.parent_joint >= 0
+                              ? nlohmann::ordered_json(model.joints[body.parent_joint].name)
+                              : nlohmann::ordered_json(nullptr)},
+         {"inertia_repairs", body_repairs[b]}});
+  }
   j["joints"] = nlohmann::ordered_json::array();
   for (const auto& jt : model.joints)
     j["joints"].push_back(
@@ -133,6 +155,8 @@ std::string inspectJsonString(const RobotModel& model) {
   for (const auto& f : model.fixed_joints)
     j["fixed_joints"].push_back(
         {{"name", f.name}, {"parent", f.parent_link}, {"child", f.child_link}});
+  j["inertia_repairs"] = nlohmann::ordered_json::array();
+  for (const auto& r : model.inertia_repairs) j["inertia_repairs"].push_back(repairJson(r));
   j["warnings"] = model.warnings;
   return j.dump(2) + "\n";
 }

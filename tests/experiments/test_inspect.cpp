@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -130,6 +131,57 @@ TEST(InspectCli, OwnModel) {
   EXPECT_EQ(j["dof"], 37);
   EXPECT_NEAR(j["total_mass"].get<double>(), 40.0, 1e-6);
   EXPECT_NEAR(j["height"].get<double>(), 1.55, 0.02);
+}
+
+TEST(InspectCli, InertiaRepairsShownApartWithTheirChange) {
+  // "wrist": a rod whose axial moment came out at -4e-9 (valid up to rounding); "broken": a
+  // tensor with a moment of -1e-3 against 2e-3 (grossly invalid), welded into "wrist".
+  const std::string dir = test::makeTempDir("proprio-inspect-inertia");
+  test::writeFile(
+      dir + "/r.urdf",
+      "<?xml version=\"1.0\"?>\n<robot name=\"r\">\n"
+      "<link name=\"base\"><inertial><mass value=\"3\"/><inertia ixx=\"0.02\" ixy=\"0\" ixz=\"0\" "
+      "iyy=\"0.03\" iyz=\"0\" izz=\"0.04\"/></inertial></link>\n"
+      "<link name=\"wrist\"><inertial><mass value=\"0.5\"/><inertia ixx=\"-4e-9\" ixy=\"0\" "
+      "ixz=\"0\" iyy=\"0.0042\" iyz=\"0\" izz=\"0.0042\"/></inertial></link>\n"
+      "<link name=\"broken\"><inertial><mass value=\"0.2\"/><inertia ixx=\"-0.001\" ixy=\"0\" "
+      "ixz=\"0\" iyy=\"0.002\" iyz=\"0\" izz=\"0.002\"/></inertial>\n"
+      "<collision><geometry><box size=\"0.1 0.1 0.1\"/></geometry></collision></link>\n"
+      "<joint name=\"j\" type=\"revolute\"><parent link=\"base\"/><child link=\"wrist\"/>"
+      "<axis xyz=\"1 0 0\"/><limit lower=\"-1\" upper=\"1\" effort=\"1\" velocity=\"1\"/></joint>\n"
+      "<joint name=\"weld\" type=\"fixed\"><parent link=\"wrist\"/><child "
+      "link=\"broken\"/></joint>\n"
+      "</robot>\n");
+  const CliRun r = runCli("inspect '" + dir + "/r.urdf' --json");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  ASSERT_EQ(j["inertia_repairs"].size(), 2u);
+  const auto& minimal = j["inertia_repairs"][0];
+  EXPECT_EQ(minimal["link"], "wrist");
+  EXPECT_EQ(minimal["kind"], "minimal");
+  // Axial moment raised from -4e-9 to 1e-9 x 4.2e-3: a change of 4e-9 + 4.2e-12.
+  EXPECT_NEAR(minimal["change_frobenius"].get<double>(), 4e-9 + 4.2e-12, 1e-15);
+  EXPECT_LT(minimal["relative_change"].get<double>(), 1e-6);
+  const auto& replaced = j["inertia_repairs"][1];
+  EXPECT_EQ(replaced["link"], "broken");
+  EXPECT_EQ(replaced["kind"], "replaced");
+  // Box 0.1 m of 0.2 kg: 1/600 kg m^2 on the diagonal.
+  const double box = 0.2 / 12 * 0.02;
+  EXPECT_NEAR(replaced["change_frobenius"].get<double>(),
+              std::sqrt(std::pow(box + 0.001, 2) + 2 * std::pow(box - 0.002, 2)), 1e-15);
+  // Per link: both are in body "wrist" (the broken link is welded to it), none in "base".
+  ASSERT_EQ(j["links"].size(), 2u);
+  EXPECT_TRUE(j["links"][0]["inertia_repairs"].empty());
+  ASSERT_EQ(j["links"][1]["inertia_repairs"].size(), 2u);
+  EXPECT_EQ(j["links"][1]["inertia_repairs"][1]["link"], "broken");
+  EXPECT_EQ(j["warnings"].size(), 2u);
+
+  const CliRun text = runCli("inspect '" + dir + "/r.urdf'");
+  ASSERT_EQ(text.exit_code, 0) << text.err;
+  for (const char* part : {"inertia repairs: 2 (1 minimal", "1 replaced", "minimal  link wrist",
+                           "REPLACED link broken (body wrist)", "repaired minimally",
+                           "replaced by that of a solid box 0.1 x 0.1 x 0.1 m"})
+    EXPECT_NE(text.out.find(part), std::string::npos) << part << " not in:\n" << text.out;
 }
 
 }  // namespace

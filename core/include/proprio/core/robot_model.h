@@ -89,6 +89,27 @@ struct Frame {
   Eigen::Isometry3d X_BF = Eigen::Isometry3d::Identity();
 };
 
+/// What the loader did to a URDF link's inertia tensor that was not physically valid as written.
+struct InertiaRepair {
+  enum class Kind {
+    /// Valid up to rounding: eigenvalues raised to a small floor and the triangle inequality
+    /// restored with the least change (Frobenius norm), the principal axes kept.
+    kMinimal,
+    /// Grossly invalid (zero, NaN, a large negative eigenvalue or triangle violation): replaced
+    /// by that of a solid box of the link's geometry (or a small sphere).
+    kReplaced
+  };
+  std::string link;  ///< the URDF link
+  int body = -1;     ///< index into RobotModel::bodies of the body it was merged into
+  Kind kind = Kind::kMinimal;
+  Eigen::Matrix3d I_written = Eigen::Matrix3d::Zero();  ///< as in the URDF, inertial frame
+  Eigen::Matrix3d I_used = Eigen::Matrix3d::Zero();     ///< what the model uses, same frame
+  /// ||I_used - I_written||_F (kg m^2), and that over ||I_written||_F (NaN when not finite).
+  double change_frobenius = 0.0;
+  double relative_change = 0.0;
+};
+const char* toString(InertiaRepair::Kind kind);
+
 struct RobotModel {
   std::string name;
   std::string source;  ///< the URDF file it was loaded from, if any
@@ -100,6 +121,8 @@ struct RobotModel {
   std::vector<FixedJoint> fixed_joints;
   std::vector<Frame> frames;
   std::vector<std::string> warnings;
+  /// Every link whose inertia the loader changed, in visiting order (each also has a warning).
+  std::vector<InertiaRepair> inertia_repairs;
 
   /// Independent joint coordinates (mimic joints not counted; the floating base not counted).
   int dof() const;

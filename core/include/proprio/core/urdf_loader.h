@@ -30,6 +30,11 @@ struct LoadOptions {
   /// Load link covers and compute their convex hulls; false leaves Body::mesh_B and Body::hull_B
   /// empty (and needs no mesh file).
   bool load_meshes = true;
+  /// An inertia tensor that is physically invalid by at most this much, relative to its largest
+  /// principal moment (a smallest moment above -tolerance * largest, a triangle inequality short
+  /// by less than tolerance * largest), is taken as valid up to rounding and repaired minimally;
+  /// a worse one is replaced (see loadUrdf()).
+  double inertia_repair_tolerance = 1e-3;
 };
 
 /// Loads the URDF file at `path`.
@@ -40,9 +45,17 @@ struct LoadOptions {
 /// its name kept in Body::merged_links and as a Frame. Every URDF link becomes a Frame. Independent
 /// coordinates are numbered in joint order; mimic joints (q = multiplier * q_master + offset) get
 /// none, and a mimic of a mimic is resolved to the final master. Collision geometry is used for the
-/// link cover, visual geometry when a link has none. A massive link with a physically impossible
-/// inertia (zero, not positive definite, or violating the triangle inequality) gets that of a solid
-/// box of its geometry's bounding box (or a small sphere) and a warning in RobotModel::warnings.
+/// link cover, visual geometry when a link has none.
+///
+/// A massive link's inertia that is not physically valid (principal moments positive and obeying
+/// the triangle inequality) is changed, with a warning in RobotModel::warnings saying by how much
+/// and a record in RobotModel::inertia_repairs:
+/// - valid up to LoadOptions::inertia_repair_tolerance (rounding in a CAD export): repaired
+///   minimally. The principal moments are projected, in the least-squares sense, onto those that
+///   are at least 1e-9 times the largest and obey the triangle inequality with that margin; the
+///   principal axes are kept. This is the valid tensor nearest in Frobenius norm.
+/// - grossly invalid (zero, not finite, or beyond the tolerance): replaced by the inertia of a
+///   solid box of the link geometry's bounding box (or of a small sphere when it has none).
 ///
 /// @throws LoadError naming the file, the line and the element for: a missing or unreadable file,
 ///   malformed XML, several root links (all named), an unsupported or unknown joint type, a mimic
