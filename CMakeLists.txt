@@ -37,6 +37,8 @@ find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
 
 set(PROPRIO_WARNINGS -Wall -Wextra)
+# PROPRIO_SANITIZE=address,undefined and PROPRIO_FUZZ=ON (tests/fuzz): see the file.
+include(cmake/proprio_sanitize.cmake)
 
 # Where the project's own robot model lives, for tests and default scenarios.
 set(PROPRIO_MODELS_DIR ${CMAKE_CURRENT_SOURCE_DIR}/models)

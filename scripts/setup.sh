@@ -9,6 +9,7 @@ PACKAGES=(
   libsimbody-dev libeigen3-dev libfcl-dev coinor-libipopt-dev libassimp-dev
   liburdfdom-dev libqhull-dev libtinyxml-dev libyaml-cpp-dev nlohmann-json3-dev libcli11-dev
   libspdlog-dev libgtest-dev libgmock-dev libbenchmark-dev
+  clang libclang-rt-14-dev
 )
 
 missing=()

@@ -26,11 +26,16 @@ endforeach()
 target_compile_definitions(proprio_test_models_generator PRIVATE PROPRIO_MODEL_GENERATOR="$<TARGET_FILE:proprio_model_generator>")
 add_dependencies(proprio_test_models_generator proprio_model_generator)
 
+# The fuzz harnesses' regression inputs replayed in every build; the libFuzzer executables
+# themselves with -DPROPRIO_FUZZ=ON.
+add_subdirectory(fuzz)
+
 # find_package(proprio) after `cmake --install` gives proprio::core and friends.
 add_test(NAME install.find_package_and_link
   COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
           -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/install_check
           -DURDF=${PROPRIO_MODELS_DIR}/proprio_humanoid/urdf/proprio_humanoid.urdf
+          -DSANITIZE=${PROPRIO_SANITIZE}
           -P ${CMAKE_CURRENT_SOURCE_DIR}/install/check_install.cmake)
 set_tests_properties(install.find_package_and_link PROPERTIES TIMEOUT 600)
 

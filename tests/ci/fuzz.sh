@@ -1,0 +1,57 @@
+#!/usr/bin/env bash
+# CI: builds the libFuzzer harnesses of tests/fuzz (clang 14, -fsanitize=fuzzer,address,undefined)
+# in their own build folder and runs each for a bounded number of inputs, starting from seed
+# corpora made of the repository's own files (its URDFs, the scenario YAMLs, the fixture URDF, a
+# short sensors.csv that the main build's `proprio run` writes here). Nothing generated is
+# committed. Fails on the first crash; the crashing input is left in $BUILD/fuzz-artifacts/ and
+# belongs in tests/fuzz/regressions/<harness>/ with its fix.
+#
+# Needs the main build (./build) for `proprio`. Env: PROPRIO_FUZZ_BUILD_DIR (build-fuzz),
+# PROPRIO_FUZZ_RUNS_<harness> (inputs per harness; defaults below fit about two minutes in all on
+# two cores).
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+BUILD=${PROPRIO_FUZZ_BUILD_DIR:-build-fuzz}
+MAIN_BUILD=${PROPRIO_BUILD_DIR:-build}
+declare -A RUNS=(
+  [urdf]=${PROPRIO_FUZZ_RUNS_urdf:-6000}
+  [scenario]=${PROPRIO_FUZZ_RUNS_scenario:-20000}
+  [sensor_log]=${PROPRIO_FUZZ_RUNS_sensor_log:-30000}
+)
+HARNESSES=(urdf scenario sensor_log)
+
+start=$(date +%s)
+cmake -S . -B "$BUILD" -DCMAKE_CXX_COMPILER=clang++ -DPROPRIO_FUZZ=ON \
+  -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPROPRIO_BUILD_BENCHMARKS=OFF > "$BUILD.configure.log"
+cmake --build "$BUILD" -j"$(nproc)" --target "${HARNESSES[@]/#/proprio_fuzz_}"
+echo "fuzz: harnesses built in $(( $(date +%s) - start )) s"
+
+# Seed corpora, fresh each run.
+CORPUS=$BUILD/fuzz-corpus
+rm -rf "$CORPUS" "$BUILD/fuzz-artifacts" "$BUILD/fuzz-seed-run"
+for h in "${HARNESSES[@]}"; do
+  mkdir -p "$CORPUS/$h" "$BUILD/fuzz-artifacts/$h"
+  find "tests/fuzz/regressions/$h" -type f ! -name README.md -exec cp {} "$CORPUS/$h/" \;
+done
+cp models/proprio_humanoid/urdf/*.urdf tests/fuzz/fixtures/urdf/*.urdf "$CORPUS/urdf/"
+cp experiments/*.yaml tests/fuzz/fixtures/*.yaml "$CORPUS/scenario/"
+"$MAIN_BUILD/experiments/proprio" run tests/fuzz/fixtures/short_stand.yaml \
+  --out "$BUILD/fuzz-seed-run" > /dev/null
+head -n 12 "$BUILD/fuzz-seed-run/sensors.csv" > "$CORPUS/sensor_log/sensors_head.csv"
+cp "$BUILD/fuzz-seed-run/sensors.csv" "$CORPUS/sensor_log/sensors.csv"
+
+for h in "${HARNESSES[@]}"; do
+  t0=$(date +%s)
+  log=$BUILD/fuzz-$h.log
+  if ! "$BUILD/tests/fuzz/proprio_fuzz_$h" -runs="${RUNS[$h]}" -seed=1 -timeout=20 \
+      -rss_limit_mb=2048 -max_len=65536 -print_final_stats=1 \
+      -artifact_prefix="$BUILD/fuzz-artifacts/$h/" "$CORPUS/$h" > "$log" 2>&1; then
+    tail -n 60 "$log"
+    echo "fuzz: $h FOUND A CRASH (input in $BUILD/fuzz-artifacts/$h/)"
+    exit 1
+  fi
+  units=$(grep -o 'stat::number_of_executed_units: [0-9]*' "$log" | grep -o '[0-9]*$')
+  cov=$(grep -o 'cov: [0-9]*' "$log" | tail -n 1)
+  echo "fuzz: $h: $units inputs executed, 0 crashes, $cov, $(( $(date +%s) - t0 )) s"
+done
+echo "fuzz: total $(( $(date +%s) - start )) s"
