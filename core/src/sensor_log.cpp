@@ -1,5 +1,6 @@
 #include "proprio/core/sensor_log.h"
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdio>
 #include <cstdlib>
@@ -144,7 +145,10 @@ SensorLog readSensorLog(std::istream& in, const std::string& source) {
     header_line = line_no;
     break;
   }
-  if (header.empty()) throw fail(line_no, 0, "no header line (expected column names)");
+  if (header.empty())
+    throw fail(std::max(line_no, 1), 0,
+               line_no == 0 ? "the log is empty (expected a header line of column names)"
+                            : "no header line (expected column names)");
 
   // Classify columns.
   std::map<std::string, int> col;

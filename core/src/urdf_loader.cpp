@@ -90,9 +90,9 @@ XmlIndex preParse(const std::string& xml, const std::string& file) {
   TiXmlDocument doc;
   doc.Parse(xml.c_str());
   if (doc.Error())
-    throw LoadError(file + ":" + std::to_string(doc.ErrorRow()) + ":" +
-                    std::to_string(doc.ErrorCol()) + ": malformed XML: " + doc.ErrorDesc() +
-                    " (expected a well-formed URDF document)");
+    throw LoadError(file + ":" + std::to_string(std::max(doc.ErrorRow(), 1)) + ":" +
+                    std::to_string(std::max(doc.ErrorCol(), 1)) + ": malformed XML: " +
+                    doc.ErrorDesc() + " (expected a well-formed URDF document)");
   const TiXmlElement* robot = doc.RootElement();
   if (robot == nullptr || robot->ValueStr() != "robot")
     throw LoadError(at(file, robot ? robot->Row() : 0) +
@@ -165,8 +165,10 @@ XmlIndex preParse(const std::string& xml, const std::string& file) {
       list +=
           (list.empty() ? "'" : ", '") + r + "' (line " + std::to_string(index.linkLine(r)) + ")";
     throw LoadError(roots.empty()
-                        ? file + ": no root link: every link is the child of a joint (a loop?)"
-                        : file + ": several root links (links that are no joint's child): " + list +
+                        ? at(file, index.linkLine(links.front())) + ": link '" + links.front() +
+                              "': no root link: every link is the child of a joint (a loop?)"
+                        : at(file, index.linkLine(roots[1])) + ": link '" + roots[1] +
+                              "': several root links (links that are no joint's child): " + list +
                               "; expected exactly one");
   }
   return index;
@@ -186,7 +188,25 @@ class CaptureLog : public console_bridge::OutputHandler {
   std::vector<std::string> warnings;
 };
 
+/// Where urdfdom's message points: the line of the joint or link it names ("joint [NAME]",
+/// "Link [NAME]"), else that of the first link.
+std::string urdfdomWhere(const std::string& why, const XmlIndex& index, const std::string& file) {
+  static const std::regex named(R"((joint|link)s? \[([^\]]*)\])", std::regex::icase);
+  for (auto it = std::sregex_iterator(why.begin(), why.end(), named); it != std::sregex_iterator();
+       ++it) {
+    const std::string kind = (*it)[1].str(), name = (*it)[2].str();
+    const bool joint = kind[0] == 'j' || kind[0] == 'J';
+    const int line = joint ? index.jointLine(name) : index.linkLine(name);
+    if (line > 0) return at(file, line) + ": " + (joint ? "joint '" : "link '") + name + "'";
+  }
+  int first = 0;
+  for (const auto& [name, line] : index.link_line)
+    if (first == 0 || line < first) first = line;
+  return at(file, std::max(first, 1)) + ": <robot>";
+}
+
 urdf::ModelInterfaceSharedPtr parseWithUrdfdom(const std::string& xml, const std::string& file,
+                                               const XmlIndex& index,
                                                std::vector<std::string>* warnings) {
   static std::mutex mutex;
   std::lock_guard<std::mutex> lock(mutex);
@@ -204,7 +224,7 @@ urdf::ModelInterfaceSharedPtr parseWithUrdfdom(const std::string& xml, const std
   if (!model) {
     std::string why = capture.errors;
     if (!thrown.empty()) why += (why.empty() ? "" : "; ") + thrown;
-    throw LoadError(file + ": urdfdom cannot parse the URDF: " +
+    throw LoadError(urdfdomWhere(why, index, file) + ": urdfdom cannot parse the URDF: " +
                     (why.empty() ? std::string("no reason given") : why));
   }
   return model;
@@ -464,7 +484,7 @@ class Builder {
     if (!axis.allFinite() || axis.norm() < 1e-12)
       throw LoadError(jointWhere(uj.name) + ": axis (" + num(axis.x()) + " " + num(axis.y()) + " " +
                       num(axis.z()) + ") has zero length (expected a non-zero direction)");
-    j.axis_J = axis.normalized();
+    j.axis_J = (axis / axis.cwiseAbs().maxCoeff()).normalized();  // no overflow for huge entries
     if (uj.limits) {
       if (j.type != JointType::kContinuous) {
         j.lower = uj.limits->lower;
@@ -662,6 +682,12 @@ class Builder {
   void finishBody(int b) {
     Body& body = model_.bodies[b];
     body.inertia = combine(parts_[b]);
+    if (!body.inertia.p_BBcm.allFinite() || !body.inertia.I_BBcm_B.allFinite() ||
+        !std::isfinite(body.inertia.mass))
+      throw LoadError(linkWhere(body.name) + ": its mass properties (mass " +
+                      num(body.inertia.mass) + " kg, combined over " +
+                      std::to_string(1 + body.merged_links.size()) +
+                      " links) are not finite (expected the sizes, masses and offsets of a robot)");
     if (b > 0 && body.inertia.mass <= 0.0)
       model_.warnings.push_back("body '" + body.name + "' (moved by joint '" +
                                 model_.joints[body.parent_joint].name +
@@ -722,7 +748,7 @@ RobotModel loadUrdfString(const std::string& xml, const std::string& base_dir,
                           const LoadOptions& options, const std::string& source_name) {
   const XmlIndex index = preParse(xml, source_name);
   std::vector<std::string> warnings;
-  const urdf::ModelInterfaceSharedPtr urdf = parseWithUrdfdom(xml, source_name, &warnings);
+  const urdf::ModelInterfaceSharedPtr urdf = parseWithUrdfdom(xml, source_name, index, &warnings);
   return Builder(*urdf, index, source_name, base_dir, options).build(std::move(warnings));
 }
 

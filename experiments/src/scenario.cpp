@@ -528,8 +528,9 @@ std::string Scenario::where(const std::string& key) const {
     if (cut == std::string::npos || cut == 0) break;
     k = k.substr(0, cut);
   }
-  std::string out = file;
-  if (line > 0) out += ":" + std::to_string(line);
+  // A key without a line of its own (or the whole document: a missing top-level key, an empty
+  // or non-mapping document) points at the document's first line.
+  std::string out = file + ":" + std::to_string(line > 0 ? line : 1);
   if (!key.empty()) out += ": " + key;
   return out;
 }

@@ -1,0 +1,1 @@
+<robot name="r"><link name="a"><collision><geometry><box size="1e300 1 1"/></geometry></collision><inertial><mass value="1"/><inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/></inertial></link></robot>

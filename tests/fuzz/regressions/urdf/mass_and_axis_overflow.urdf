@@ -1,0 +1,1 @@
+<robot name="r"><link name="a"/><joint name="j" type="revolute"><parent link="a"/><child link="b"/><origin xyz="1e308 1e308 0"/><axis xyz="1e200 1e200 0"/><limit lower="0" upper="1" effort="1" velocity="1"/></joint><link name="b"><inertial><mass value="1e308"/><inertia ixx="1e308" ixy="0" ixz="0" iyy="1e308" iyz="0" izz="1e308"/></inertial></link></robot>

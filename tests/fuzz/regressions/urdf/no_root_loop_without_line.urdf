@@ -1,0 +1,1 @@
+<robot name="r"><link name="a"/><joint name="j" type="revolute"><parent link="b"/><child link="a"/><axis xyz="1 0 0"/><limit lower="0" upper="1" effort="1" velocity="1"/></joint><joint name="k" type="revolute"><parent link="a"/><child link="b"/><axis xyz="1 0 0"/><limit lower="0" upper="1" effort="1" velocity="1"/></joint><link name="b"/></robot>

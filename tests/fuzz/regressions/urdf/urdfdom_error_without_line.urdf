@@ -1,0 +1,1 @@
+<robot name="r"><link name="a"/><joint name="j" type="revolute"><parent link="a"/><child link="b"/><limit lower="x" upper="1" effort="1" velocity="1"/></joint><link name="b"/></robot>
