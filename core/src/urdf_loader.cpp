@@ -95,7 +95,7 @@ XmlIndex preParse(const std::string& xml, const std::string& file) {
                     doc.ErrorDesc() + " (expected a well-formed URDF document)");
   const TiXmlElement* robot = doc.RootElement();
   if (robot == nullptr || robot->ValueStr() != "robot")
-    throw LoadError(at(file, robot ? robot->Row() : 0) +
+    throw LoadError(at(file, robot ? robot->Row() : 1) +
                     ": expected the root element <robot>, got " +
                     (robot ? "<" + robot->ValueStr() + ">" : std::string("no element")));
 

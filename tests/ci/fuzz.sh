@@ -22,7 +22,7 @@ HARNESSES=(urdf scenario sensor_log)
 
 start=$(date +%s)
 cmake -S . -B "$BUILD" -DCMAKE_CXX_COMPILER=clang++ -DPROPRIO_FUZZ=ON \
-  -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPROPRIO_BUILD_BENCHMARKS=OFF > "$BUILD.configure.log"
+  -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPROPRIO_BUILD_BENCHMARKS=OFF > /dev/null
 cmake --build "$BUILD" -j"$(nproc)" --target "${HARNESSES[@]/#/proprio_fuzz_}"
 echo "fuzz: harnesses built in $(( $(date +%s) - start )) s"
 

@@ -13,7 +13,7 @@ SUPP=$PWD/tests/sanitizers
 
 start=$(date +%s)
 cmake -S . -B "$BUILD" -DPROPRIO_SANITIZE=address,undefined -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DPROPRIO_BUILD_BENCHMARKS=OFF > "$BUILD.configure.log"
+  -DPROPRIO_BUILD_BENCHMARKS=OFF > /dev/null
 cmake --build "$BUILD" -j"$(nproc)"
 built=$(date +%s)
 echo "sanitized: build $(( built - start )) s"
