@@ -7,16 +7,17 @@
 # belongs in tests/fuzz/regressions/<harness>/ with its fix.
 #
 # Needs the main build (./build) for `proprio`. Env: PROPRIO_FUZZ_BUILD_DIR (build-fuzz),
-# PROPRIO_FUZZ_RUNS_<harness> (inputs per harness; defaults below fit about two minutes in all on
-# two cores).
+# PROPRIO_FUZZ_RUNS_<harness> (inputs per harness). Measured on the shared 2-core machine (load
+# ~15): urdf 238, scenario 142, sensor_log 105 inputs/s, so the defaults take about 4 min there
+# and well under that on an idle CI machine.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 BUILD=${PROPRIO_FUZZ_BUILD_DIR:-build-fuzz}
 MAIN_BUILD=${PROPRIO_BUILD_DIR:-build}
 declare -A RUNS=(
-  [urdf]=${PROPRIO_FUZZ_RUNS_urdf:-6000}
-  [scenario]=${PROPRIO_FUZZ_RUNS_scenario:-20000}
-  [sensor_log]=${PROPRIO_FUZZ_RUNS_sensor_log:-30000}
+  [urdf]=${PROPRIO_FUZZ_RUNS_urdf:-20000}
+  [scenario]=${PROPRIO_FUZZ_RUNS_scenario:-10000}
+  [sensor_log]=${PROPRIO_FUZZ_RUNS_sensor_log:-8000}
 )
 HARNESSES=(urdf scenario sensor_log)
 
