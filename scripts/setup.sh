@@ -11,6 +11,7 @@ PACKAGES=(
   libspdlog-dev libgtest-dev libgmock-dev libbenchmark-dev libceres-dev
   slurm-wlm munge
   libjs-three chromium
+  clang libclang-rt-14-dev
 )
 
 missing=()
