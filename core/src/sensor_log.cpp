@@ -1,5 +1,6 @@
 #include "proprio/core/sensor_log.h"
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdio>
 #include <cstdlib>
@@ -220,18 +221,38 @@ SensorLog readSensorLog(std::istream& in, const std::string& source) {
     if (line.empty() || line[0] == '#' || line.find_first_not_of(" \t\r") == std::string::npos)
       continue;
     const std::vector<std::string> fields = split(line);
-    if (fields.size() != header.size())
-      throw fail(line_no, 0,
-                 "expected " + std::to_string(header.size()) + " fields, got " +
-                     std::to_string(fields.size()));
-    for (size_t i = 0; i < fields.size(); ++i) {
+    int bad_column = 0;
+    std::string what;
+    for (size_t i = 0; i < fields.size() && i < header.size() && bad_column == 0; ++i) {
       const char* s = fields[i].c_str();
       char* end = nullptr;
       errno = 0;
       v[i] = std::strtod(s, &end);
-      if (fields[i].empty() || *end != '\0')
-        throw fail(line_no, static_cast<int>(i) + 1,
-                   "column '" + header[i] + "': expected a number, got '" + fields[i] + "'");
+      if (fields[i].empty() || *end != '\0') {
+        bad_column = static_cast<int>(i) + 1;
+        what = "column '" + header[i] + "': expected a number, got '" + fields[i] + "'";
+      }
+    }
+    if (bad_column == 0 && fields.size() != header.size()) {
+      bad_column = static_cast<int>(std::min(fields.size(), header.size())) + 1;
+      what = "expected " + std::to_string(header.size()) + " fields, got " +
+             std::to_string(fields.size());
+    }
+    if (bad_column > 0) {
+      // The last line may be cut short (the logger stopped mid-write): keep what came before.
+      std::string rest;
+      bool last = true;
+      while (last && std::getline(in, rest))
+        last = rest.find_first_not_of(" \t\r") == std::string::npos;
+      // Cut short: the last line, with nothing wrong before its last field.
+      const bool cut =
+          last && fields.size() <= header.size() && bad_column >= static_cast<int>(fields.size());
+      if (!cut) throw fail(line_no, fields.size() != header.size() ? 0 : bad_column, what);
+      log.truncated_line = line_no;
+      log.truncated_column = bad_column;
+      log.truncated_message =
+          fail(line_no, bad_column, "last line cut short (" + what + "), not used").what();
+      break;
     }
     SensorFrame f;
     f.resize(log.layout);
@@ -249,6 +270,7 @@ SensorLog readSensorLog(std::istream& in, const std::string& source) {
     for (int k = 0; k < 3; ++k) f.imu.w_WI_I[k] = v[cimu[4 + k]];
     for (int k = 0; k < 3; ++k) f.imu.a_I[k] = v[cimu[7 + k]];
     log.frames.push_back(std::move(f));
+    log.lines.push_back(line_no);
   }
   return log;
 }

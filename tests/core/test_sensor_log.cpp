@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <sstream>
 
 #include "proprio/core/sensor_log.h"
@@ -126,9 +127,73 @@ TEST(SensorLog, ErrorsNameFileLineAndColumn) {
   EXPECT_NE(errorOf("t,q_j," + imu + "\n").find("q_j"), std::string::npos);
   EXPECT_NE(errorOf("t,rf_fx," + imu + "\n").find("rf_fy"), std::string::npos);
   EXPECT_NE(errorOf("t,t," + imu + "\n").find("duplicated"), std::string::npos);
-  EXPECT_NE(errorOf("t," + imu + "\n1,2\n").find("bad.csv:2: expected 11 fields"),
+  const std::string good_row = "0,1,0,0,0,0,0,0,0,0,9.81\n";
+  // A short row that is not the last is an error (the last one is a cut line, below).
+  EXPECT_NE(errorOf("t," + imu + "\n1,2\n" + good_row).find("bad.csv:2: expected 11 fields"),
+            std::string::npos);
+  // A last line with a bad field before its last one, or too many fields, was not cut short.
+  EXPECT_NE(
+      errorOf("t," + imu + "\n" + good_row + "1,x,0,0,0,0,0,0,0,0,9.81\n").find("bad.csv:3:2"),
+      std::string::npos);
+  EXPECT_NE(errorOf("t," + imu + "\n" + good_row + "1,1,0,0,0,0,0,0,0,0,9.81,5\n")
+                .find("bad.csv:3: expected 11 fields, got 12"),
             std::string::npos);
   EXPECT_NE(errorOf("t,imu_qw\n").find("imu_qx"), std::string::npos);
+}
+
+// The robot's logger stopped mid-write: every complete sample is read, the cut line is reported
+// with its line and column, whether the cut falls between fields or inside a number.
+TEST(SensorLog, LastLineCutShortKeepsEveryCompleteSample) {
+  std::ostringstream good;
+  writeSensorLog(good, layout(), frames());
+  const std::string text = good.str();
+  const size_t last_row = text.rfind('\n', text.size() - 2) + 1;
+  const int last_line = 8;  // 4 comment lines, the header, 3 rows
+  struct Cut {
+    std::string text;
+    int column;
+  };
+  const size_t seventh_comma = [&] {
+    size_t p = last_row;
+    for (int i = 0; i < 7; ++i) p = text.find(',', p) + 1;
+    return p;
+  }();
+  const std::vector<Cut> cuts{
+      {text.substr(0, seventh_comma), 8},      // after a comma: the 8th field is empty
+      {text.substr(0, seventh_comma - 1), 8},  // between fields: 7 of 29 fields
+      {text.substr(0, seventh_comma - 1) + "\n", 8},
+      {text.substr(0, seventh_comma) + "1.5e", 8},  // inside a number, at its exponent
+  };
+  for (const Cut& c : cuts) {
+    std::istringstream in(c.text);
+    const SensorLog log = readSensorLog(in, "cut.csv");
+    ASSERT_EQ(log.frames.size(), 2u) << c.text.substr(last_row);
+    EXPECT_EQ(log.lines, (std::vector<int>{6, 7}));
+    EXPECT_EQ(log.truncated_line, last_line);
+    EXPECT_EQ(log.truncated_column, c.column) << c.text.substr(last_row);
+    EXPECT_NE(log.truncated_message.find("cut.csv:8:8: last line cut short"), std::string::npos)
+        << log.truncated_message;
+    EXPECT_EQ(log.frames[1].t, frames()[1].t);
+  }
+  // A complete log has no cut line.
+  std::istringstream in(text);
+  const SensorLog log = readSensorLog(in, "good.csv");
+  EXPECT_EQ(log.frames.size(), 3u);
+  EXPECT_EQ(log.truncated_line, 0);
+}
+
+// nan and inf are numbers to the reader: the observer flags them (test_observer_faults).
+TEST(SensorLog, NanAndInfAreRead) {
+  std::vector<SensorFrame> f = frames();
+  f[1].tau[0] = std::numeric_limits<double>::quiet_NaN();
+  f[2].wrenches[1].f_S[2] = std::numeric_limits<double>::infinity();
+  std::ostringstream out;
+  writeSensorLog(out, layout(), f);
+  std::istringstream in(out.str());
+  const SensorLog log = readSensorLog(in, "nan.csv");
+  ASSERT_EQ(log.frames.size(), 3u);
+  EXPECT_TRUE(std::isnan(log.frames[1].tau[0]));
+  EXPECT_TRUE(std::isinf(log.frames[2].wrenches[1].f_S[2]));
 }
 
 }  // namespace

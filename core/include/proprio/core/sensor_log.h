@@ -38,6 +38,14 @@ struct SensorLog {
   SensorLayout layout;
   std::vector<SensorFrame> frames;
   std::vector<std::string> ignored_columns;
+  std::vector<int> lines;  ///< per frame, its line in the file (1-based)
+  /// The last sample line, when it is cut short (the logger stopped mid-write: too few fields or
+  /// a field that is not a number) is not a frame: its line (0 = none), the column where it goes
+  /// wrong (1-based) and what is wrong, "<file>:<line>:<column>: ...". The frames before it are
+  /// all read.
+  int truncated_line = 0;
+  int truncated_column = 0;
+  std::string truncated_message;
 };
 
 /// Writes a log row by row (streaming). Cost per row: O(columns) formatting; no allocation beyond
@@ -63,8 +71,9 @@ void writeSensorLog(const std::string& path, const SensorLayout& layout,
 
 /// Reads a log file. @throws SensorLogError naming the file, line and column for: an unreadable
 /// file, a missing header, a missing `t` column, a joint without all of q_/dq_/tau_, a sensor
-/// without all six wrench columns, a missing IMU column, a duplicated column, a row with the wrong
-/// number of fields, or a field that is not a number.
+/// without all six wrench columns, a missing IMU column, a duplicated column, a row (other than
+/// the last, see SensorLog::truncated_line) with the wrong number of fields, or a field that is
+/// not a number. `nan` and `inf` are numbers (the observer flags them).
 SensorLog readSensorLog(const std::string& path);
 /// Reads a log from a stream; messages name `source_name` as the file.
 SensorLog readSensorLog(std::istream& in, const std::string& source_name);
