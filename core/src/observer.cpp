@@ -79,6 +79,17 @@ struct Observer::Impl {
   std::vector<LineCrossing> crossings;
   std::vector<Candidate> candidates;
 
+  // Input checks: the last valid value of every channel (held in place of a bad one), the
+  // channel vector of the previous sample and the interpolation buffer for a bridged gap, which
+  // coordinates' torque readings are saturated, and whether a force/torque reading is.
+  SensorFrame clean;
+  Eigen::VectorXd u_last, u_bridge;
+  std::vector<char> saturated;  // per coordinate
+  Eigen::VectorXd effort;       // URDF effort limit per coordinate (infinite: none)
+  bool ft_saturated = false;
+  double last_t = 0.0, dt = 0.0, settling = 0.0;
+  bool fresh = true;  // the filters start at the next sample (first sample or restart)
+
   // Sample-to-sample state.
   bool first = true;
   bool detected = false;
@@ -91,7 +102,22 @@ struct Observer::Impl {
   Estimate est;
 
   Impl(const RobotModel& model, const SensorLayout& layout, const ObserverConfig& config);
-  void readSignals(const SensorFrame& frame);
+  void readSignals(const SensorFrame& frame, int bridge);
+  void flag(InputFault fault, int channel);
+  bool cleanInput(const SensorFrame& frame);
+  void checkSaturation();
+  void clearContact() {
+    est.body = est.searched_body = -1;
+    est.line_determined = false;
+    est.line_rank = est.line_rows = 0;
+    est.p_WL.setZero();
+    est.d_W.setZero();
+    est.point_found = false;
+    est.point_method = PointMethod::kNone;
+    est.p_WC.setZero();
+    est.p_BC.setZero();
+    est.miss_distance = 0.0;
+  }
   /// The signals the residual uses: low-passed (delay matching) or as sampled.
   const Eigen::VectorXd& signals() const {
     return cfg.residual == ObserverConfig::Residual::kAcceleration && cfg.delay_matching
@@ -134,6 +160,27 @@ void checkConfig(const ObserverConfig& c) {
     fail("expected rank_tolerance in (0, 1), got " + std::to_string(c.rank_tolerance));
   if (!(c.stance_ratio > 0.0 && c.stance_ratio < 1.0))
     fail("expected stance_ratio in (0, 1), got " + std::to_string(c.stance_ratio));
+  if (!(c.gap_ratio > 1.0 && std::isfinite(c.gap_ratio)))
+    fail("expected gap_ratio > 1 (sample periods), got " + std::to_string(c.gap_ratio));
+  if (!(c.max_bridged_gap >= 0.0 && std::isfinite(c.max_bridged_gap)))
+    fail("expected max_bridged_gap >= 0 s, got " + std::to_string(c.max_bridged_gap));
+  if (!(c.ft_force_range >= 0.0) || !(c.ft_torque_range >= 0.0))
+    fail("expected ft_force_range and ft_torque_range >= 0, got " +
+         std::to_string(c.ft_force_range) + " and " + std::to_string(c.ft_torque_range));
+}
+
+// Settling time (2 %) of the step response of a one-channel differentiator bank, s.
+double bankSettlingTime(double rate, double cutoff, double damping) {
+  DifferentiatorBank b(1, rate, cutoff, damping);
+  b.reset(Eigen::VectorXd::Zero(1));
+  const Eigen::VectorXd one = Eigen::VectorXd::Ones(1);
+  int last_outside = 0;
+  const int n = static_cast<int>(std::ceil(100.0 * rate / cutoff));
+  for (int k = 1; k <= n; ++k) {
+    b.update(one);
+    if (std::abs(b.value()[0] - 1.0) > 0.02) last_outside = k;
+  }
+  return last_outside / rate;
 }
 
 int jointByName(const RobotModel& robot, const std::string& name, const char* where) {
@@ -289,11 +336,94 @@ Observer::Impl::Impl(const RobotModel& model, const SensorLayout& layout,
   crossings.reserve(kMaxCrossings);
   candidates.reserve(kMaxCrossings);
   est.residual = Eigen::VectorXd::Zero(nv);
+
+  clean.resize(layout);
+  u_last = u_bridge = Eigen::VectorXd::Zero(nch);
+  saturated.assign(dof, 0);
+  effort = Eigen::VectorXd::Constant(dof, std::numeric_limits<double>::infinity());
+  for (const Joint& j : robot.joints)
+    if (!j.isMimic()) effort[j.coordinate] = j.effort;
+  dt = 1.0 / cfg.rate;
+  settling = cfg.residual == ObserverConfig::Residual::kMomentum
+                 ? std::log(50.0) / cfg.momentum_gain
+                 : bankSettlingTime(cfg.rate, cfg.filter_cutoff, cfg.filter_damping);
 }
 
-// Gathers the sample into the channel vector, runs the filter bank and writes the (possibly
-// filtered) signals into q, dq, ddq, tau, the wrenches, the base orientation and motion.
-void Observer::Impl::readSignals(const SensorFrame& frame) {
+void Observer::Impl::flag(InputFault fault, int channel) {
+  const std::uint32_t bit = faultBit(fault);
+  if (est.fault == InputFault::kNone || fault < est.fault) {
+    est.fault = fault;
+    est.fault_channel = channel;
+  }
+  est.faults |= bit;
+}
+
+// Copies the frame into `clean`, holding every non-finite channel (and a quaternion far from unit
+// norm) at its last valid value. Returns false when a channel is bad and nothing is held yet.
+bool Observer::Impl::cleanInput(const SensorFrame& frame) {
+  bool ok = true;
+  const auto take = [&](double v, double* held, int channel) {
+    if (std::isfinite(v)) {
+      *held = v;
+    } else {
+      flag(InputFault::kInvalidValue, channel);
+      ok = false;
+    }
+  };
+  for (int i = 0; i < dof; ++i) {
+    take(frame.q[i], &clean.q[i], 1 + 3 * i);
+    take(frame.dq[i], &clean.dq[i], 2 + 3 * i);
+    take(frame.tau[i], &clean.tau[i], 3 + 3 * i);
+  }
+  const int ch_wrench = 1 + 3 * dof, ch_imu = ch_wrench + 6 * ns;
+  for (int s = 0; s < ns; ++s)
+    for (int k = 0; k < 3; ++k) {
+      take(frame.wrenches[s].f_S[k], &clean.wrenches[s].f_S[k], ch_wrench + 6 * s + k);
+      take(frame.wrenches[s].tau_S[k], &clean.wrenches[s].tau_S[k], ch_wrench + 6 * s + 3 + k);
+    }
+  const Eigen::Quaterniond& q = frame.imu.q_WI;
+  const double norm = q.coeffs().norm();
+  if (std::isfinite(norm) && std::abs(norm - 1.0) <= 0.1) {
+    clean.imu.q_WI = q;
+  } else {
+    flag(InputFault::kInvalidValue, ch_imu);
+    ok = false;
+  }
+  for (int k = 0; k < 3; ++k) {
+    take(frame.imu.w_WI_I[k], &clean.imu.w_WI_I[k], ch_imu + 4 + k);
+    take(frame.imu.a_I[k], &clean.imu.a_I[k], ch_imu + 7 + k);
+  }
+  return ok || !first;
+}
+
+// Saturation flags of the (clean) sample.
+void Observer::Impl::checkSaturation() {
+  ft_saturated = false;
+  for (int i = 0; i < dof; ++i) {
+    const int c = coordinate_of_layout[i];
+    const double limit = effort[c];
+    saturated[c] = cfg.effort_saturation && std::isfinite(limit) && limit > 0.0 &&
+                   std::abs(clean.tau[i]) >= limit;
+    if (saturated[c]) flag(InputFault::kSaturated, 3 + 3 * i);
+  }
+  const int ch_wrench = 1 + 3 * dof;
+  for (int s = 0; s < ns; ++s)
+    for (int k = 0; k < 3; ++k) {
+      const bool f =
+          cfg.ft_force_range > 0.0 && std::abs(clean.wrenches[s].f_S[k]) >= cfg.ft_force_range;
+      const bool t =
+          cfg.ft_torque_range > 0.0 && std::abs(clean.wrenches[s].tau_S[k]) >= cfg.ft_torque_range;
+      if (f) flag(InputFault::kSaturated, ch_wrench + 6 * s + k);
+      if (t) flag(InputFault::kSaturated, ch_wrench + 6 * s + 3 + k);
+      ft_saturated = ft_saturated || f || t;
+    }
+}
+
+// Gathers the sample into the channel vector, runs the filter bank (over `bridge` missing samples
+// first, on the straight line from the previous sample) and writes the (possibly filtered)
+// signals into q, dq, ddq, tau, the wrenches, the base orientation and motion.
+void Observer::Impl::readSignals(const SensorFrame& frame, int bridge) {
+  u_last = u;
   for (int i = 0; i < dof; ++i) {
     const int c = coordinate_of_layout[i];
     u[ch_q + c] = frame.q[i];
@@ -312,10 +442,15 @@ void Observer::Impl::readSignals(const SensorFrame& frame) {
   u.segment<3>(ch_omega) = R_WI * frame.imu.w_WI_I;
   u.segment<3>(ch_acc) = R_WI * frame.imu.a_I + Eigen::Vector3d(0, 0, -cfg.gravity);
 
-  if (first)
+  if (fresh) {
     bank.reset(u);
-  else
+  } else {
+    for (int k = 1; k <= bridge; ++k) {
+      u_bridge = u_last + (double(k) / double(bridge + 1)) * (u - u_last);
+      bank.update(u_bridge);
+    }
     bank.update(u);
+  }
   const Eigen::VectorXd& y = signals();
   q = y.segment(ch_q, dof);
   dq = y.segment(ch_dq, dof);
@@ -347,11 +482,11 @@ void Observer::Impl::computeResidual() {
     alpha = bank.derivative().segment<3>(ch_omega);
     nu_dot.tail(dof) = ddq;
   } else {
-    alpha = first ? Eigen::Vector3d::Zero() : Eigen::Vector3d((omega - prev_omega) * cfg.rate);
-    if (first)
+    alpha = fresh ? Eigen::Vector3d::Zero() : Eigen::Vector3d((omega - prev_omega) / dt);
+    if (fresh)
       nu_dot.tail(dof).setZero();
     else
-      nu_dot.tail(dof) = (dq - prev_dq) * cfg.rate;
+      nu_dot.tail(dof) = (dq - prev_dq) / dt;
     prev_omega = omega;
     prev_dq = dq;
   }
@@ -367,12 +502,13 @@ void Observer::Impl::computeResidual() {
   raw_residual -= offset;
   if (cfg.residual == ObserverConfig::Residual::kAcceleration) {
     residual = raw_residual;
-  } else if (first) {
+  } else if (fresh) {
     residual.setZero();
   } else {
     // Discrete momentum observer: r_k = r_{k-1} + K T (M (nu_k - nu_{k-1}) / T + h - S^T tau -
-    // sum J^T w - r_{k-1}), the first-order low-pass of the raw residual (method.md section 1).
-    residual += (cfg.momentum_gain / cfg.rate) * (raw_residual - residual);
+    // sum J^T w - r_{k-1}), the first-order low-pass of the raw residual (method.md section 1);
+    // over a bridged gap T is the time step (gain at most 1).
+    residual += std::min(1.0, cfg.momentum_gain * dt) * (raw_residual - residual);
   }
 }
 
@@ -429,6 +565,10 @@ void Observer::Impl::isolate() {
       ratio[k] = 0.0;
       continue;
     }
+    if (saturated[j.coordinate]) {
+      ratio[k] = 0.0;  // a saturated torque reading says nothing about the excess torque
+      continue;
+    }
     const double thr = joint_thresholds[j.coordinate];
     const double r = std::abs(residual[6 + j.coordinate]);
     ratio[k] = thr > 0.0 ? r / thr : (r > 0.0 ? std::numeric_limits<double>::infinity() : 0.0);
@@ -479,8 +619,9 @@ void Observer::Impl::lineOfAction() {
     for (int i = 0; i < 6; ++i) rows.push_back(i);
   for (int b = body; robot.bodies[b].parent_joint >= 0;) {
     const Joint& j = robot.joints[robot.bodies[b].parent_joint];
-    const int c = 6 + (j.isMimic() ? robot.joints[j.mimic.master].coordinate : j.coordinate);
-    if (!row_used[c]) {
+    const int coordinate = j.isMimic() ? robot.joints[j.mimic.master].coordinate : j.coordinate;
+    const int c = 6 + coordinate;
+    if (!row_used[c] && !saturated[coordinate]) {
       row_used[c] = 1;
       rows.push_back(c);
     }
@@ -652,25 +793,84 @@ const Estimate& Observer::update(const SensorFrame& frame) {
          std::to_string(frame.wrenches.size()));
 
   Estimate& est = m.est;
-  m.readSignals(frame);
+  est.faults = 0;
+  est.fault = InputFault::kNone;
+  est.fault_channel = -1;
+  est.restarted = false;
+  const auto finish = [&]() -> const Estimate& {
+    if (est.faults & faultBit(InputFault::kInvalidValue))
+      est.status = EstimateStatus::kInvalidInput;
+    else if (est.faults &
+             (faultBit(InputFault::kRepeatedTime) | faultBit(InputFault::kBackwardTime)))
+      est.status = EstimateStatus::kBadTimestamp;
+    else if (est.faults & faultBit(InputFault::kGap))
+      est.status = EstimateStatus::kGap;
+    else if (est.faults & faultBit(InputFault::kSaturated))
+      est.status = EstimateStatus::kSaturated;
+    est.update_seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return est;
+  };
+
+  // The time stamp: missing samples, repeated or backwards stamps.
+  const double period = 1.0 / m.cfg.rate;
+  double t = frame.t;
+  int bridge = 0;
+  bool restart = false;
+  if (!std::isfinite(t)) {
+    m.flag(InputFault::kInvalidValue, 0);
+    t = m.first ? 0.0 : m.last_t + period;
+  } else if (!m.first) {
+    const double step = t - m.last_t;
+    if (step <= 0.0) {
+      m.flag(step == 0.0 ? InputFault::kRepeatedTime : InputFault::kBackwardTime, 0);
+      if (-step <= m.cfg.max_bridged_gap) {
+        est.t = t;  // dropped: everything else is the previous sample's estimate
+        return finish();
+      }
+      restart = true;  // the clock started again
+    } else if (step > m.cfg.gap_ratio * period) {
+      m.flag(InputFault::kGap, 0);
+      if (step <= m.cfg.max_bridged_gap + 0.5 * period)
+        bridge = std::max(0, static_cast<int>(std::lround(step / period)) - 1);
+      else
+        restart = true;
+    }
+    m.dt = restart ? period : step;
+  }
+  // The values: hold bad channels; a first sample with a bad channel is rejected.
+  if (!m.cleanInput(frame)) {
+    est.t = t;  // rejected: nothing to hold yet, the estimate says nothing
+    est.detected = false;
+    est.residual.setZero();
+    est.f_W.setZero();
+    est.n_Bo_W.setZero();
+    m.clearContact();
+    return finish();
+  }
+  m.clean.t = t;
+  m.checkSaturation();
+  if (restart) {
+    m.fresh = true;
+    m.detected = false;
+    m.above = 0;
+    m.has_previous_point = false;
+    m.dt = period;
+    est.restarted = true;
+  }
+
+  m.readSignals(m.clean, bridge);
   m.computeResidual();
   m.odometry();
   m.first = false;
+  m.fresh = false;
+  m.last_t = t;
 
-  est.t = frame.t;
+  est.t = t;
   est.residual = m.residual;
   est.n_Bo_W = m.residual.head<3>();
   est.f_W = m.residual.segment<3>(3);
-  est.body = est.searched_body = -1;
-  est.line_determined = false;
-  est.line_rank = est.line_rows = 0;
-  est.p_WL.setZero();
-  est.d_W.setZero();
-  est.point_found = false;
-  est.point_method = PointMethod::kNone;
-  est.p_WC.setZero();
-  est.p_BC.setZero();
-  est.miss_distance = 0.0;
+  m.clearContact();
 
   const double mag = est.f_W.norm();
   if (m.tare_count < m.tare_samples) {
@@ -690,6 +890,8 @@ const Estimate& Observer::update(const SensorFrame& frame) {
   if (!m.detected) {
     est.status = EstimateStatus::kNoContact;
     m.has_previous_point = false;
+  } else if (m.ft_saturated) {
+    est.status = EstimateStatus::kSaturated;  // every row carries the saturated wrench
   } else {
     m.isolate();
     if (est.body == 0 && !m.cfg.root_when_no_joint) {
@@ -704,14 +906,13 @@ const Estimate& Observer::update(const SensorFrame& frame) {
       }
     }
   }
-  est.update_seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  return est;
+  return finish();
 }
 
 void Observer::reset() {
   Impl& m = *impl_;
   m.first = true;
+  m.fresh = true;
   m.detected = false;
   m.above = 0;
   m.has_previous_point = false;
@@ -733,6 +934,8 @@ double Observer::delay() const {
   return impl_->cfg.residual == ObserverConfig::Residual::kMomentum ? 1.0 / impl_->cfg.momentum_gain
                                                                     : impl_->bank.delay();
 }
+
+double Observer::settlingTime() const { return impl_->settling; }
 
 Eigen::Isometry3d Observer::basePose() const {
   Eigen::Isometry3d X = Eigen::Isometry3d::Identity();

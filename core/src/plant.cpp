@@ -62,6 +62,17 @@ NoiseFigures NoiseConfig::figures() const {
     f.gyro_noise = 1e-3;
     f.accel_noise = 0.01;
     f.orientation_noise = 1e-3;
+    f.velocity_noise = 0.0;
+    f.velocity_cutoff = 50.0;
+    f.torque_gain_error = 0.05;
+    f.ft_force_offset = 0.5;
+    f.ft_torque_offset = 0.02;
+    f.ft_force_drift = 0.002;
+    f.ft_torque_drift = 1e-4;
+    f.gyro_bias = 2e-3;
+    f.gyro_bias_walk = 2e-6;
+    f.accel_bias = 0.02;
+    f.accel_bias_walk = 2e-5;
   }
   const auto apply = [](const std::optional<double>& o, double* v, const char* name) {
     if (!o) return;
@@ -80,6 +91,18 @@ NoiseFigures NoiseConfig::figures() const {
   apply(gyro_noise, &f.gyro_noise, "gyro_noise");
   apply(accel_noise, &f.accel_noise, "accel_noise");
   apply(orientation_noise, &f.orientation_noise, "orientation_noise");
+  apply(velocity_cutoff, &f.velocity_cutoff, "velocity_cutoff");
+  apply(torque_gain_error, &f.torque_gain_error, "torque_gain_error");
+  apply(ft_force_offset, &f.ft_force_offset, "ft_force_offset");
+  apply(ft_torque_offset, &f.ft_torque_offset, "ft_torque_offset");
+  apply(ft_force_drift, &f.ft_force_drift, "ft_force_drift");
+  apply(ft_torque_drift, &f.ft_torque_drift, "ft_torque_drift");
+  apply(gyro_bias, &f.gyro_bias, "gyro_bias");
+  apply(gyro_bias_walk, &f.gyro_bias_walk, "gyro_bias_walk");
+  apply(accel_bias, &f.accel_bias, "accel_bias");
+  apply(accel_bias_walk, &f.accel_bias_walk, "accel_bias_walk");
+  apply(ft_force_range, &f.ft_force_range, "ft_force_range");
+  apply(ft_torque_range, &f.ft_torque_range, "ft_torque_range");
   return f;
 }
 
@@ -167,7 +190,13 @@ struct Plant::Impl {
   std::unique_ptr<SimTK::Integrator> integ;
   NoiseFigures noise;
   std::mt19937_64 rng;
-  Eigen::VectorXd torque_bias;
+  Eigen::VectorXd torque_bias, torque_gain;
+  // Encoder-derived velocity: the previous reading and the low-passed difference, per joint.
+  Eigen::VectorXd q_read_prev, dq_filtered;
+  bool have_q_read = false;
+  // Per-run offsets and biases, walking: per force sensor (force, torque), and the IMU's.
+  std::vector<Eigen::Vector3d> ft_force_offset, ft_torque_offset;
+  Eigen::Vector3d gyro_bias = Eigen::Vector3d::Zero(), accel_bias = Eigen::Vector3d::Zero();
 
   std::vector<PdJoint> pd;  ///< by independent coordinate
   std::vector<PlantGains::Gain> gains;
@@ -729,6 +758,20 @@ void Plant::Impl::build() {
   // Noise: per-joint torque bias, drawn once.
   torque_bias = Eigen::VectorXd::Zero(n);
   for (int i = 0; i < n; ++i) torque_bias[i] = gauss(noise.torque_bias);
+  // Then (the draws above keep their order for a given seed) the torque gains, the force/torque
+  // offsets and the IMU biases.
+  torque_gain = Eigen::VectorXd::Ones(n);
+  for (int i = 0; i < n; ++i) torque_gain[i] += gauss(noise.torque_gain_error);
+  q_read_prev = dq_filtered = Eigen::VectorXd::Zero(n);
+  for (size_t k = 0; k < feet.size(); ++k) {
+    Eigen::Vector3d f, t;
+    for (int i = 0; i < 3; ++i) f[i] = gauss(noise.ft_force_offset);
+    for (int i = 0; i < 3; ++i) t[i] = gauss(noise.ft_torque_offset);
+    ft_force_offset.push_back(f);
+    ft_torque_offset.push_back(t);
+  }
+  for (int i = 0; i < 3; ++i) gyro_bias[i] = gauss(noise.gyro_bias);
+  for (int i = 0; i < 3; ++i) accel_bias[i] = gauss(noise.accel_bias);
 
   // Friction anchors where the points start.
   for (Foot& foot : feet)
@@ -805,15 +848,33 @@ void Plant::Impl::sampleInto(SensorFrame* sensors, TruthFrame* truth) {
     if (sensors->q.size() != n || sensors->wrenches.size() != layout.force_sensors.size())
       sensors->resize(layout);
     sensors->t = t;
+    // First-order low-pass of the encoder difference (exact for a constant input over a period).
+    const double lp = noise.velocity_cutoff > 0
+                          ? 1.0 - std::exp(-2.0 * M_PI * noise.velocity_cutoff * period)
+                          : 0.0;
     for (int i = 0; i < n; ++i) {
       const PdJoint& p = pd[i];
       double q = s.getQ()[p.q] + gauss(noise.encoder_noise);
       if (noise.encoder_resolution > 0)
         q = std::round(q / noise.encoder_resolution) * noise.encoder_resolution;
       sensors->q[i] = q;
-      sensors->dq[i] = s.getU()[p.u] + gauss(noise.velocity_noise);
-      sensors->tau[i] = pdTorque(p, s) + torque_bias[i] + gauss(noise.torque_noise);
+      if (noise.velocity_cutoff > 0) {
+        if (!have_q_read) {
+          q_read_prev[i] = q;
+          dq_filtered[i] = s.getU()[p.u];  // the controller starts with the robot at rest
+        }
+        dq_filtered[i] += lp * ((q - q_read_prev[i]) / period - dq_filtered[i]);
+        q_read_prev[i] = q;
+        sensors->dq[i] = dq_filtered[i] + gauss(noise.velocity_noise);
+      } else {
+        sensors->dq[i] = s.getU()[p.u] + gauss(noise.velocity_noise);
+      }
+      double tau = torque_gain[i] * pdTorque(p, s) + torque_bias[i] + gauss(noise.torque_noise);
+      const double effort = robot.joints[robot.jointOfCoordinate(i)].effort;
+      if (std::isfinite(effort) && effort > 0) tau = std::clamp(tau, -effort, effort);
+      sensors->tau[i] = tau;
     }
+    have_q_read = true;
     for (size_t k = 0; k < feet.size(); ++k) {
       SimTK::SpatialVec F;
       footWrenchW(static_cast<int>(k), s, &F);
@@ -825,8 +886,14 @@ void Plant::Impl::sampleInto(SensorFrame* sensors, TruthFrame* truth) {
       WrenchReading& w = sensors->wrenches[k];
       w.f_S = X_WS.linear().transpose() * f_W;
       w.tau_S = X_WS.linear().transpose() * tau_So_W;
+      w.f_S += ft_force_offset[k];
+      w.tau_S += ft_torque_offset[k];
       for (int i = 0; i < 3; ++i) w.f_S[i] += gauss(noise.ft_force_noise);
       for (int i = 0; i < 3; ++i) w.tau_S[i] += gauss(noise.ft_torque_noise);
+      if (noise.ft_force_range > 0)
+        w.f_S = w.f_S.cwiseMax(-noise.ft_force_range).cwiseMin(noise.ft_force_range);
+      if (noise.ft_torque_range > 0)
+        w.tau_S = w.tau_S.cwiseMax(-noise.ft_torque_range).cwiseMin(noise.ft_torque_range);
     }
     const SimTK::MobilizedBody& mb = sb.bodies[imu_body];
     const Eigen::Isometry3d X_WI = toEigen(mb.getBodyTransform(s)) * X_BI;
@@ -843,8 +910,19 @@ void Plant::Impl::sampleInto(SensorFrame* sensors, TruthFrame* truth) {
     const Eigen::Vector3d a_W =
         toEigen(mb.findStationAccelerationInGround(s, toSim(Eigen::Vector3d(X_BI.translation()))));
     sensors->imu.a_I = R_IW * (a_W - Eigen::Vector3d(0, 0, -config.gravity));
+    sensors->imu.w_WI_I += gyro_bias;
+    sensors->imu.a_I += accel_bias;
     for (int i = 0; i < 3; ++i) sensors->imu.w_WI_I[i] += gauss(noise.gyro_noise);
     for (int i = 0; i < 3; ++i) sensors->imu.a_I[i] += gauss(noise.accel_noise);
+    // The offsets and biases walk on to the next sample.
+    const double sqrt_T = std::sqrt(period);
+    for (size_t k = 0; k < feet.size(); ++k)
+      for (int i = 0; i < 3; ++i) {
+        ft_force_offset[k][i] += gauss(noise.ft_force_drift * sqrt_T);
+        ft_torque_offset[k][i] += gauss(noise.ft_torque_drift * sqrt_T);
+      }
+    for (int i = 0; i < 3; ++i) gyro_bias[i] += gauss(noise.gyro_bias_walk * sqrt_T);
+    for (int i = 0; i < 3; ++i) accel_bias[i] += gauss(noise.accel_bias_walk * sqrt_T);
   }
   if (truth) {
     truth->t = t;

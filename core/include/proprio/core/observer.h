@@ -119,6 +119,26 @@ struct ObserverConfig {
   /// Leg odometry: a foot carries weight when its sensor's vertical force exceeds this fraction
   /// of the robot's weight.
   double stance_ratio = 0.1;
+
+  /// Input checks (every sample; Estimate::faults). A channel that is NaN or infinite (or an IMU
+  /// quaternion whose norm is off 1 by more than 0.1) is held at its last valid value; on the
+  /// first sample, which has none, the sample is rejected and the next one is the first. A time
+  /// stamp equal to or before the previous one drops the sample (the estimate is held), unless it
+  /// is more than max_bridged_gap before it (the clock started again: the filters restart). A time
+  /// step above gap_ratio sample periods is a gap: up to max_bridged_gap seconds it is bridged
+  /// (the filters run over the missing samples on the straight line between the two samples they
+  /// have, their own first-order hold); a longer one restarts the filters and the momentum
+  /// observer at the new sample, keeping the tare offset and the odometry anchors.
+  double gap_ratio = 1.5;
+  double max_bridged_gap = 0.05;  ///< s
+  /// Saturation: a motor torque reading with |tau| at or above its joint's URDF effort limit
+  /// (Joint::effort, when finite), and a force/torque reading with a force component at or above
+  /// ft_force_range (N) or a torque component at or above ft_torque_range (N m) (0 = no range).
+  /// A saturated joint's row is left out of isolation and of the line of action; a saturated
+  /// force/torque sensor makes every row unreliable, so that sample is not isolated.
+  bool effort_saturation = true;
+  double ft_force_range = 0.0;
+  double ft_torque_range = 0.0;
 };
 
 /// The observer. Built once from a model (which may be a perturbed one) and a sensor layout;
@@ -159,6 +179,12 @@ class Observer {
   /// Delay of the residual with respect to the signals, s (the filter's DC group delay for
   /// kAcceleration, 1 / momentum_gain for kMomentum).
   double delay() const;
+  /// Settling time of the residual's filter, s: the time its step response takes to stay within
+  /// 2 % of the step (the differentiator's low-pass for kAcceleration, 5.8 / omega = 62 ms at
+  /// 15 Hz, critically damped; ln(50) / momentum_gain = 78 ms at 50 1/s for kMomentum). After a
+  /// restart (Estimate::restarted) or a bridged gap, estimates are back to their accuracy within
+  /// it.
+  double settlingTime() const;
   /// The estimated base pose of the last sample (odometry + IMU), for diagnostics.
   Eigen::Isometry3d basePose() const;
 

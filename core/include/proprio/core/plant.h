@@ -74,34 +74,69 @@ struct ExternalForce {
   bool active(double t) const;
 };
 
-/// Concrete noise figures (standard deviations of zero-mean Gaussian draws unless noted).
+/// Concrete noise figures (standard deviations of zero-mean Gaussian draws unless noted). "Per
+/// run" figures are drawn once from the seed at construction; "walk" figures are random walks
+/// b_{k+1} = b_k + sigma sqrt(T) n_k (units per sqrt(s)) starting at the per-run draw.
 struct NoiseFigures {
   double encoder_resolution = 0.0;  ///< rad (m) per count; q is rounded to it (0 = none)
   double encoder_noise = 0.0;       ///< rad
-  double velocity_noise = 0.0;      ///< rad/s
-  double torque_noise = 0.0;        ///< N m
-  double torque_bias = 0.0;         ///< N m, std of a per-joint constant bias drawn once
-  double ft_force_noise = 0.0;      ///< N
-  double ft_torque_noise = 0.0;     ///< N m
-  double gyro_noise = 0.0;          ///< rad/s
-  double accel_noise = 0.0;         ///< m/s^2
-  double orientation_noise = 0.0;   ///< rad, a random small rotation per sample
+  /// Joint velocity. velocity_cutoff = 0: the true rate plus velocity_noise. velocity_cutoff > 0:
+  /// what a joint controller computes from the encoder, the backward difference of successive
+  /// (quantized) q readings through a first-order low-pass of this cutoff (Hz), plus
+  /// velocity_noise.
+  double velocity_noise = 0.0;   ///< rad/s
+  double velocity_cutoff = 0.0;  ///< Hz
+  /// Motor torque from current: tau_read = (1 + g_j) tau + b_j + noise, with a per-run gain error
+  /// g_j (std torque_gain_error, a fraction) and offset b_j (std torque_bias) per joint.
+  double torque_noise = 0.0;       ///< N m
+  double torque_bias = 0.0;        ///< N m, std of a per-joint constant offset drawn once
+  double torque_gain_error = 0.0;  ///< std of the per-joint relative gain error drawn once
+  double ft_force_noise = 0.0;     ///< N
+  double ft_torque_noise = 0.0;    ///< N m
+  /// Force/torque sensor offsets: per run (per sensor and axis) and their slow drift (walk).
+  double ft_force_offset = 0.0;   ///< N
+  double ft_torque_offset = 0.0;  ///< N m
+  double ft_force_drift = 0.0;    ///< N / sqrt(s)
+  double ft_torque_drift = 0.0;   ///< N m / sqrt(s)
+  double gyro_noise = 0.0;        ///< rad/s
+  double accel_noise = 0.0;       ///< m/s^2
+  /// IMU biases (per axis): turn-on (per run) and in-run random walk.
+  double gyro_bias = 0.0;          ///< rad/s
+  double gyro_bias_walk = 0.0;     ///< rad/s / sqrt(s)
+  double accel_bias = 0.0;         ///< m/s^2
+  double accel_bias_walk = 0.0;    ///< m/s^2 / sqrt(s)
+  double orientation_noise = 0.0;  ///< rad, a random small rotation per sample
+  /// Ranges: readings are clipped to +-range per component (0 = no range). Motor torque readings
+  /// are always clipped to the joint's URDF effort limit when it is finite (the drive's current
+  /// range); the plant does not limit the torque the joint actually gets.
+  double ft_force_range = 0.0;   ///< N
+  double ft_torque_range = 0.0;  ///< N m
 };
 
 /// Sensor noise: a preset plus per-channel overrides.
 ///
-/// Presets: `none` (all zero) and `realistic`, figures of an HRP-4-class robot:
-///  - encoder resolution 2 pi / 2^17 rad (17-bit absolute encoder, about 4.8e-5 rad), noise 0;
-///  - joint velocity noise 1e-3 rad/s;
-///  - motor torque noise 0.1 N m, per-joint bias std 0.2 N m (current-based torque);
-///  - force/torque sensor noise 0.3 N and 0.02 N m;
-///  - gyro noise 1e-3 rad/s, accelerometer noise 0.01 m/s^2, orientation noise 1e-3 rad.
+/// Presets: `none` (all zero) and `realistic`, figures of an HRP-4-class robot (where each
+/// magnitude comes from: docs/sensors.md):
+///  - encoders: 2^17 counts per revolution (17-bit absolute encoder on the joint side, 4.8e-5
+///    rad per count), noise 0;
+///  - joint velocity: the backward difference of the encoder readings through a 50 Hz first-order
+///    low-pass (no added noise);
+///  - motor torque from current: noise 0.1 N m, per-joint offset std 0.2 N m, per-joint gain
+///    error std 5 %;
+///  - force/torque sensors: noise 0.3 N and 0.02 N m, offsets 0.5 N and 0.02 N m per run,
+///    drifting 0.002 N/sqrt(s) and 1e-4 N m/sqrt(s) (0.12 N and 0.006 N m in an hour);
+///  - gyro: noise 1e-3 rad/s, turn-on bias 2e-3 rad/s, bias walk 2e-6 rad/s/sqrt(s);
+///  - accelerometer: noise 0.01 m/s^2, turn-on bias 0.02 m/s^2, bias walk 2e-5 m/s^2/sqrt(s);
+///  - orientation noise 1e-3 rad; no ranges.
 /// Every draw comes from one std::mt19937_64 seeded with PlantConfig::seed.
 struct NoiseConfig {
   enum class Preset { kNone, kRealistic };
   Preset preset = Preset::kNone;
   std::optional<double> encoder_resolution, encoder_noise, velocity_noise, torque_noise,
       torque_bias, ft_force_noise, ft_torque_noise, gyro_noise, accel_noise, orientation_noise;
+  std::optional<double> velocity_cutoff, torque_gain_error, ft_force_offset, ft_torque_offset,
+      ft_force_drift, ft_torque_drift, gyro_bias, gyro_bias_walk, accel_bias, accel_bias_walk,
+      ft_force_range, ft_torque_range;
 
   static NoiseConfig none();
   static NoiseConfig realistic();

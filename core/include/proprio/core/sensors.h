@@ -48,6 +48,15 @@ struct SensorFrame {
   void resize(const SensorLayout& layout);
 };
 
+/// The channels of a SensorFrame, numbered as the observer reports input faults
+/// (Estimate::fault_channel): 0 the time stamp; then per layout joint i, 1 + 3 i (q), 2 + 3 i
+/// (dq), 3 + 3 i (tau); then per force sensor s, 6 channels (fx fy fz tx ty tz) from
+/// 1 + 3 joints + 6 s; then the IMU's 10 (qw qx qy qz wx wy wz ax ay az).
+int sensorChannelCount(const SensorLayout& layout);
+/// The sensor log column of a channel (docs/sensor_log.md): "t", "q_<joint>", "<sensor>_fx",
+/// "imu_qw", ...; "?" for an index out of range.
+std::string sensorChannelName(const SensorLayout& layout, int channel);
+
 /// Ground truth of one external contact at one sample.
 struct ContactTruth {
   int contact = -1;                                ///< index of the contact in the scenario
