@@ -51,9 +51,11 @@ void BM_ObserverUpdate(benchmark::State& state) {
   proprio::Observer observer(s.robot, s.layout, config);
   // Warm up on the stream; the benchmarked sample is the last one (contact on, steady).
   for (const auto& f : s.frames) observer.update(f);
-  const proprio::SensorFrame& frame = s.frames.back();
+  // The same sample again and again, each with the next time stamp (a repeated stamp is dropped).
+  proprio::SensorFrame frame = s.frames.back();
   double detected = 0, found = 0, n = 0;
   for (auto _ : state) {
+    frame.t += 1.0 / config.rate;
     const proprio::Estimate& e = observer.update(frame);
     benchmark::DoNotOptimize(e.p_WC.data());
     detected += e.detected;

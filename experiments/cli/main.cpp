@@ -70,6 +70,9 @@ CLI::App* addRun(CLI::App& app, RunArgs* args) {
       ->required();
   cmd->add_flag("--no-progress", args->no_progress, "No progress line on stderr");
   cmd->add_flag("--no-plots", args->no_plots, "Do not write the SVG figures");
+  cmd->add_flag("--strict", args->options.strict,
+                "The first sensor stream fault (NaN, gap, bad time stamp, saturation) is an error "
+                "naming the log line and column");
   return cmd;
 }
 
@@ -104,6 +107,9 @@ CLI::App* addReplay(CLI::App& app, ReplayArgs* args) {
   cmd->add_option("--rate", args->replay.rate, "Sample rate in Hz (default: from the log)");
   cmd->add_flag("--no-progress", args->no_progress, "No progress line on stderr");
   cmd->add_flag("--no-plots", args->no_plots, "Do not write the SVG figures");
+  cmd->add_flag("--strict", args->options.strict,
+                "The first sensor stream fault (NaN, gap, bad time stamp, saturation, a cut last "
+                "line) is an error naming the log line and column");
   return cmd;
 }
 

@@ -158,12 +158,20 @@ struct Variant {
 class Session {
  public:
   Session(const RobotModel& robot, const RobotModel& observer_model, const SensorLayout& layout,
-          const std::vector<ScenarioVariant>& variants, double rate, const RunOptions& options)
+          const std::vector<ScenarioVariant>& variants, double rate, const RunOptions& options,
+          const ScenarioSensors& sensors = {})
       : robot_(robot), options_(options), rate_(rate) {
     for (const auto& v : variants) {
       auto var = std::make_unique<Variant>();
       var->name = v.name;
       var->config = toObserverConfig(v.observer, rate);
+      // The force/torque sensors' ranges (sensors.noise): the observers flag readings at them.
+      const auto range = [&](const char* key) {
+        const auto it = sensors.noise_overrides.find(key);
+        return it == sensors.noise_overrides.end() ? 0.0 : it->second;
+      };
+      var->config.ft_force_range = range("ft_force_range");
+      var->config.ft_torque_range = range("ft_torque_range");
       var->observer = std::make_unique<Observer>(observer_model, layout, var->config);
       var->file = v.name.empty() ? "estimates.csv" : "estimates_" + v.name + ".csv";
       variants_.push_back(std::move(var));
@@ -215,8 +223,10 @@ class Session {
   }
 
   RunResult finish(const std::string& source, const std::vector<std::string>& contact_names,
-                   const std::vector<std::string>& contact_links, const std::string& kind) {
+                   const std::vector<std::string>& contact_links, const std::string& kind,
+                   const StreamEvents& events) {
     RunResult result;
+    result.events = events;
     result.out_dir = options_.out_dir;
     result.source = source;
     result.rate = rate_;
@@ -273,6 +283,15 @@ class Session {
                         {"samples", result.samples},
                         {"rate_Hz", rate_},
                         {"contacts", contacts},
+                        {"stream_events",
+                         {{"invalid_value", events.invalid_value},
+                          {"repeated_time", events.repeated_time},
+                          {"backward_time", events.backward_time},
+                          {"gap", events.gap},
+                          {"saturated", events.saturated},
+                          {"restarts", events.restarts},
+                          {"truncated_lines", events.truncated_lines},
+                          {"first", events.first}}},
                         {"metrics", variants_json.front()["metrics"]},
                         {"variants", variants_json}};
     writeText(dir() / "metrics.json", root.dump(2) + "\n");
@@ -372,6 +391,48 @@ class Session {
   std::vector<Eigen::VectorXd> q_;
 };
 
+/// Counts the stream events of one sample (the first variant's estimate: the faults are the
+/// stream's); under --strict the first one throws, naming the log line and the column.
+void noteEvents(const Estimate& e, const SensorLayout& layout, const std::string& file, int line,
+                double previous_t, double rate, bool strict, StreamEvents* ev) {
+  if (e.faults == 0) return;
+  const auto has = [&](InputFault f) { return (e.faults & faultBit(f)) != 0; };
+  ev->invalid_value += has(InputFault::kInvalidValue);
+  ev->repeated_time += has(InputFault::kRepeatedTime);
+  ev->backward_time += has(InputFault::kBackwardTime);
+  ev->gap += has(InputFault::kGap);
+  ev->saturated += has(InputFault::kSaturated);
+  ev->restarts += e.restarted;
+  if (!ev->first.empty()) return;
+  std::string what;
+  switch (e.fault) {
+    case InputFault::kInvalidValue:
+      what = "not a finite number (or not a unit quaternion); held at its last valid value";
+      break;
+    case InputFault::kRepeatedTime:
+      what = "time stamp " + formatNumber(e.t) + " s repeats the previous one; sample dropped";
+      break;
+    case InputFault::kBackwardTime:
+      what = "time stamp " + formatNumber(e.t) + " s is before the previous one (" +
+             formatNumber(previous_t) + " s)" +
+             (e.restarted ? "; filters restarted" : "; sample dropped");
+      break;
+    case InputFault::kGap:
+      what = "time step " + formatNumber(e.t - previous_t) + " s, expected " +
+             formatNumber(1.0 / rate) + " s (missing samples" +
+             (e.restarted ? "; filters restarted)" : "; bridged)");
+      break;
+    case InputFault::kSaturated:
+      what = "reading at its range (saturated); not used for isolation";
+      break;
+    case InputFault::kNone:
+      break;
+  }
+  ev->first = file + ":" + std::to_string(line) + ": column '" +
+              sensorChannelName(layout, e.fault_channel) + "': " + what;
+  if (strict) throw std::runtime_error(ev->first + " (--strict)");
+}
+
 void printSummary(const RunOptions& options, const RunResult& result) {
   if (!options.summary) return;
   std::ostream& out = options.summary_stream ? *options.summary_stream : std::cout;
@@ -414,7 +475,8 @@ RunResult runScenario(Scenario sc, const RunOptions& options) {
           ? perturbModel(robot, sc.simulation.model_error, sc.simulation.seed)
           : robot;
   Plant plant(robot, plant_config);
-  Session session(robot, observer_model, plant.layout(), sc.variants, sc.simulation.rate, options);
+  Session session(robot, observer_model, plant.layout(), sc.variants, sc.simulation.rate, options,
+                  sc.sensors);
 
   session.open(true);
   std::ofstream sensors_out = openOutput(session.dir() / "sensors.csv");
@@ -423,10 +485,17 @@ RunResult runScenario(Scenario sc, const RunOptions& options) {
   Progress progress(options.progress, "proprio run");
   SensorFrame frame;
   TruthFrame truth;
+  StreamEvents events;
+  const std::string log_name = (session.dir() / "sensors.csv").string();
+  const int first_line = static_cast<int>(plant.layout().force_sensors.size()) + 4;  // writer's
+  double previous_t = 0.0;
   for (int k = 0; k < n; ++k) {
     plant.step(&frame, &truth);
     log.write(frame);
     const Estimate* e = session.process(frame, &truth);
+    noteEvents(*e, plant.layout(), log_name, first_line + k, previous_t, sc.simulation.rate,
+               options.strict, &events);
+    previous_t = frame.t;
     progress.update(k, n, frame.t, e, robot);
   }
   sensors_out.close();
@@ -434,15 +503,26 @@ RunResult runScenario(Scenario sc, const RunOptions& options) {
     throw std::runtime_error("cannot write " + (session.dir() / "sensors.csv").string());
   std::vector<std::string> names, links;
   for (const auto& c : sc.contacts) names.push_back(c.name), links.push_back(c.link);
-  RunResult result = session.finish(sc.file, names, links, "run");
+  RunResult result = session.finish(sc.file, names, links, "run", events);
   printSummary(options, result);
   return result;
 }
 
 RunResult replayLog(const ReplayOptions& replay, const RunOptions& options) {
   std::vector<ScenarioVariant> variants{{"", ScenarioObserver{}}};
-  if (!replay.scenario.empty()) variants = parseScenarioFile(replay.scenario).variants;
+  ScenarioSensors sensors;
+  if (!replay.scenario.empty()) {
+    const Scenario sc = parseScenarioFile(replay.scenario);
+    variants = sc.variants;
+    sensors = sc.sensors;
+  }
   const SensorLog log = readSensorLog(replay.log);
+  StreamEvents events;
+  if (log.truncated_line > 0) {
+    events.truncated_lines = 1;
+    events.first = log.truncated_message;
+    if (!options.strict) std::cerr << "proprio replay: warning: " << log.truncated_message << "\n";
+  }
   if (log.frames.empty()) throw SensorLogError(replay.log + ": the log has no samples");
   double rate = replay.rate;
   if (rate < 0.0 || !std::isfinite(rate))
@@ -464,15 +544,22 @@ RunResult replayLog(const ReplayOptions& replay, const RunOptions& options) {
   LoadOptions load;
   load.packages = replay.packages;
   const RobotModel robot = loadUrdf(replay.urdf, load);
-  Session session(robot, robot, log.layout, variants, rate, options);
+  Session session(robot, robot, log.layout, variants, rate, options, sensors);
   session.open(false);
   Progress progress(options.progress, "proprio replay");
   const int n = static_cast<int>(log.frames.size());
+  StreamEvents cut = events;  // the cut line is reported after the samples before it
+  events = StreamEvents{};
   for (int k = 0; k < n; ++k) {
     const Estimate* e = session.process(log.frames[k], nullptr);
+    noteEvents(*e, log.layout, replay.log, log.lines[k], k > 0 ? log.frames[k - 1].t : 0.0, rate,
+               options.strict, &events);
     progress.update(k, n, log.frames[k].t, e, robot);
   }
-  RunResult result = session.finish(replay.log, {}, {}, "replay");
+  if (options.strict && cut.truncated_lines > 0) throw SensorLogError(cut.first + " (--strict)");
+  events.truncated_lines = cut.truncated_lines;
+  if (events.first.empty()) events.first = cut.first;
+  RunResult result = session.finish(replay.log, {}, {}, "replay", events);
   printSummary(options, result);
   return result;
 }
@@ -513,6 +600,18 @@ std::string summaryTable(const RunResult& r) {
         (fixed(m.update_seconds.median, 1e3, 2) + "/" + fixed(m.update_seconds.p99, 1e3, 2))
             .c_str());
     out << buf;
+  }
+  {
+    const StreamEvents& ev = r.events;
+    out << "\nstream events: ";
+    if (ev.total() == 0) {
+      out << "none\n";
+    } else {
+      out << ev.invalid_value << " invalid value, " << ev.repeated_time << " repeated time, "
+          << ev.backward_time << " backward time, " << ev.gap << " gap, " << ev.saturated
+          << " saturated, " << ev.truncated_lines << " cut line (" << ev.restarts
+          << " filter restarts); first: " << ev.first << "\n";
+    }
   }
   if (!r.contact_names.empty() && !r.variants.empty() && r.variants.front().metrics.has_truth) {
     out << "\n";

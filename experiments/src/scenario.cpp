@@ -536,9 +536,12 @@ std::string Scenario::where(const std::string& key) const {
 
 const std::vector<std::string>& noiseChannels() {
   static const std::vector<std::string> channels{
-      "encoder_resolution", "encoder_noise",    "velocity_noise",  "torque_noise",
-      "torque_bias",        "ft_force_noise",   "ft_torque_noise", "gyro_noise",
-      "accel_noise",        "orientation_noise"};
+      "encoder_resolution", "encoder_noise", "velocity_noise", "torque_noise", "torque_bias",
+      "ft_force_noise", "ft_torque_noise", "gyro_noise", "accel_noise", "orientation_noise",
+      // The sensor models of docs/sensors.md (NoiseFigures).
+      "velocity_cutoff", "torque_gain_error", "ft_force_offset", "ft_torque_offset",
+      "ft_force_drift", "ft_torque_drift", "gyro_bias", "gyro_bias_walk", "accel_bias",
+      "accel_bias_walk", "ft_force_range", "ft_torque_range"};
   return channels;
 }
 
@@ -687,7 +690,19 @@ PlantConfig toPlantConfig(const Scenario& sc, const RobotModel& robot) {
       {"ft_torque_noise", &config.noise.ft_torque_noise},
       {"gyro_noise", &config.noise.gyro_noise},
       {"accel_noise", &config.noise.accel_noise},
-      {"orientation_noise", &config.noise.orientation_noise}};
+      {"orientation_noise", &config.noise.orientation_noise},
+      {"velocity_cutoff", &config.noise.velocity_cutoff},
+      {"torque_gain_error", &config.noise.torque_gain_error},
+      {"ft_force_offset", &config.noise.ft_force_offset},
+      {"ft_torque_offset", &config.noise.ft_torque_offset},
+      {"ft_force_drift", &config.noise.ft_force_drift},
+      {"ft_torque_drift", &config.noise.ft_torque_drift},
+      {"gyro_bias", &config.noise.gyro_bias},
+      {"gyro_bias_walk", &config.noise.gyro_bias_walk},
+      {"accel_bias", &config.noise.accel_bias},
+      {"accel_bias_walk", &config.noise.accel_bias_walk},
+      {"ft_force_range", &config.noise.ft_force_range},
+      {"ft_torque_range", &config.noise.ft_torque_range}};
   for (const auto& [name, value] : sc.sensors.noise_overrides) *channels.at(name) = value;
   for (const auto& s : sc.robot.force_sensors) config.force_sensors.push_back({s.name, s.link});
   config.imu_frame = sc.robot.imu_link;

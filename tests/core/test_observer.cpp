@@ -9,6 +9,7 @@
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
+#include <map>
 #include <memory>
 #include <new>
 #include <random>
@@ -194,13 +195,24 @@ ObserverConfig exactConfig(bool push) {
   ObserverConfig cfg;
   cfg.joint_threshold = 0.1;
   cfg.selection = push ? ObserverConfig::Selection::kPush : ObserverConfig::Selection::kPull;
+  // The synthetic torques come from inverse dynamics, not from a drive with a current range: some
+  // exceed the URDF effort limits, which are not the point here (test_observer_faults.cpp is).
+  cfg.effort_saturation = false;
   return cfg;
 }
 
-// Feeds `n` identical frames and returns the last estimate.
+// Feeds `n` identical frames and returns the last estimate. Each update needs a time stamp after
+// the previous one (a repeated stamp is dropped, see test_observer_faults.cpp): the synthetic
+// frames get consecutive stamps at 200 Hz, one clock per observer.
+SensorFrame stamped(const Observer& obs, SensorFrame frame) {
+  static std::map<const Observer*, long> samples;
+  frame.t = static_cast<double>(++samples[&obs]) / 200.0;
+  return frame;
+}
+
 Estimate run(Observer& obs, const SensorFrame& frame, int n) {
   Estimate e;
-  for (int i = 0; i < n; ++i) e = obs.update(frame);
+  for (int i = 0; i < n; ++i) e = obs.update(stamped(obs, frame));
   return e;
 }
 
@@ -345,7 +357,7 @@ TEST(Observer, BasePlacedByTheSoles) {
   const Eigen::Vector3d expected = x.X_WB.translation() - Eigen::Vector3d(mid.x(), mid.y(), zmin);
   EXPECT_LT((obs.basePose().translation() - expected).norm(), 1e-9);
   // Later samples keep it (the right foot carries the weight and does not move).
-  obs.update(frame);
+  obs.update(stamped(obs, frame));
   EXPECT_LT((obs.basePose().translation() - expected).norm(), 1e-9);
 }
 
@@ -482,7 +494,7 @@ TEST(Observer, MomentumResidualConverges) {
   EXPECT_NEAR(obs.delay(), 1.0 / 40.0, 1e-15);
   run(obs, quiet, 10);
   // First-order response: after one sample the force is K T of its final value.
-  Estimate e = obs.update(pushed);
+  Estimate e = obs.update(stamped(obs, pushed));
   EXPECT_NEAR(e.f_W.norm(), c.f_W.norm() * 40.0 / 200.0, 1e-8);
   e = run(obs, pushed, 300);
   EXPECT_LT((e.f_W - c.f_W).norm(), 1e-8);
@@ -507,7 +519,8 @@ TEST(Observer, DebounceAndHysteresis) {
   EXPECT_EQ(obs.threshold(), 10.0);
   const auto at = [&](double f) {
     c.f_W = Eigen::Vector3d(-f, 0, 0);
-    return obs.update(maker.make(x, Eigen::VectorXd::Zero(robot.dof()), &c, 0)).detected;
+    return obs.update(stamped(obs, maker.make(x, Eigen::VectorXd::Zero(robot.dof()), &c, 0)))
+        .detected;
   };
   EXPECT_FALSE(at(0.0));
   EXPECT_FALSE(at(12.0));  // 1 above
@@ -578,14 +591,18 @@ TEST(Observer, UpdateDoesNotAllocate) {
         cfg.selection = ObserverConfig::Selection::kNearest;
         Observer obs(robot, maker.layout(), cfg);
         run(obs, frame, 300);  // warm-up
+        SensorFrame next = stamped(obs, frame);
         g_allocations = 0;
         g_count_allocations = true;
         int found = 0;
-        for (int i = 0; i < 100; ++i) found += obs.update(frame).point_found;
+        for (int i = 0; i < 100; ++i) {
+          found += obs.update(next).point_found;
+          next.t += 1.0 / 200.0;
+        }
         g_count_allocations = false;
         EXPECT_EQ(g_allocations.load(), 0);
         EXPECT_EQ(found, 100);
-        EXPECT_TRUE(obs.update(frame).detected);
+        EXPECT_TRUE(obs.update(next).detected);
       }
 }
 

@@ -11,8 +11,8 @@
 #include <vector>
 
 #include "proprio/core/observer.h"
-#include "proprio/experiments/scenario.h"
 #include "proprio/experiments/metrics.h"
+#include "proprio/experiments/scenario.h"
 
 namespace proprio {
 
@@ -23,6 +23,26 @@ struct RunOptions {
   bool summary = true;                     ///< the summary table on `summary_stream` at the end
   bool plots = true;                       ///< force*.svg and robot*.svg
   std::ostream* summary_stream = nullptr;  ///< nullptr: std::cout
+  /// The first stream event (StreamEvents) is an error naming the sensor log's line and column
+  /// (`--strict`).
+  bool strict = false;
+};
+
+/// Faults of the sensor stream seen by the observers (Estimate::faults), counted per sample and
+/// kind, and a log's cut last line (SensorLog::truncated_line).
+struct StreamEvents {
+  int invalid_value = 0;  ///< samples with a NaN or infinite channel (or a bad quaternion)
+  int repeated_time = 0;  ///< samples dropped for a repeated time stamp
+  int backward_time = 0;  ///< samples with a time stamp before the previous one
+  int gap = 0;            ///< samples after missing ones
+  int saturated = 0;      ///< samples with a channel at its range
+  int restarts = 0;       ///< filter restarts (long gaps, clock jumps)
+  int truncated_lines = 0;
+  /// The first event, "<sensor log>:<line>: column '<name>': <what>" ("" when none).
+  std::string first;
+  int total() const {
+    return invalid_value + repeated_time + backward_time + gap + saturated + truncated_lines;
+  }
 };
 
 /// One observer variant's outcome.
@@ -42,6 +62,7 @@ struct RunResult {
   double rate = 0.0;  ///< Hz
   std::vector<std::string> contact_names;
   std::vector<VariantResult> variants;
+  StreamEvents events;
 };
 
 /// Parses and validates the scenario file, loads its robot, then simulates and estimates. Nothing
