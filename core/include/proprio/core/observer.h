@@ -163,7 +163,9 @@ class Observer {
   /// Cost: O(n) dynamics (one residual) plus O(chain) kinematics and an O(log triangles) mesh
   /// query; no heap allocation.
   /// @pre frame sizes match the layout (checked; @throws std::invalid_argument otherwise);
-  ///   samples arrive at ObserverConfig::rate.
+  ///   samples arrive at ObserverConfig::rate. A stream that breaks this (NaN or infinite values,
+  ///   missing samples, repeated or backwards time stamps, saturated channels) is handled as
+  ///   ObserverConfig's input checks say and reported in Estimate::faults (docs/sensors.md).
   const Estimate& update(const SensorFrame& frame);
 
   /// Forgets the past: filters, momentum, detection state, odometry anchors. The next sample is
