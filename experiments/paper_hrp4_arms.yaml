@@ -23,6 +23,10 @@ robot:
     r_elbow: -0.5
     l_elbow: -0.5
 
+# The paper's estimator alone: its figures stay the paper's. The multi-contact estimator on this
+# kind of stream: experiments/two_elbows.yaml, three_contacts.yaml, two_contacts_hrp4.yaml.
+estimators: [single]
+
 simulation:
   duration: 29.0
   rate: 200

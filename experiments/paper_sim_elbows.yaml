@@ -28,6 +28,10 @@ robot:
     - {name: l_foot_ft_sensor, link: l_foot_ft_sensor}
   imu_link: imu_link
 
+# The paper's estimator alone: its figures stay the paper's. The multi-contact estimator on this
+# kind of stream: experiments/two_elbows.yaml, three_contacts.yaml, two_contacts_hrp4.yaml.
+estimators: [single]
+
 simulation:
   duration: 42.0
   rate: 200

@@ -17,7 +17,9 @@ namespace proprio::mc {
 struct SolverOptions {
   int max_iterations = 50;
   double tolerance = 1e-8;      ///< on the objective's relative decrease / optimality
-  double time_budget_ms = 5.0;  ///< per solve; <= 0 means none
+  /// Wall-clock budget per solve, ms; <= 0 means none (the default: a budget that is reached makes
+  /// results depend on the machine; max_iterations bounds the cost instead).
+  double time_budget_ms = 0.0;
   /// Solver-specific, by the solver's own option name, e.g. {"linear_solver", "mumps"} for Ipopt.
   /// A solver refuses (std::invalid_argument from setup()) a name it does not know.
   std::map<std::string, std::string> extra;
