@@ -16,6 +16,12 @@ target_compile_options(proprio PRIVATE ${PROPRIO_WARNINGS})
 target_link_libraries(proprio PRIVATE proprio_experiments CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_definitions(proprio PRIVATE PROPRIO_MODELS_DIR="${PROPRIO_MODELS_DIR}")
 
+# The standing-push table (issue 8): both robots, both postures, stabilizer on and off.
+add_executable(proprio_push_table tools/push_table.cpp)
+target_compile_options(proprio_push_table PRIVATE ${PROPRIO_WARNINGS})
+target_link_libraries(proprio_push_table PRIVATE proprio_experiments)
+target_compile_definitions(proprio_push_table PRIVATE PROPRIO_SHARED_DIR="${PROPRIO_SHARED_DIR}")
+
 file(GLOB PROPRIO_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/*.cpp)
 if(PROPRIO_BUILD_BENCHMARKS AND PROPRIO_BENCH_SOURCES)
   find_package(benchmark REQUIRED)

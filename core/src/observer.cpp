@@ -29,6 +29,10 @@ struct Sensor {
   Eigen::Vector3d p_BSole = Eigen::Vector3d::Zero();  // the foot's sole point, in the body frame
   bool anchored = false;
   Eigen::Vector3d p_WFo_anchor = Eigen::Vector3d::Zero();  // foot body origin while it stands
+  // The sole's extent in the body frame (bounding box of the hull's bottom vertices) and height.
+  Eigen::Vector2d sole_lo = Eigen::Vector2d::Zero(), sole_hi = Eigen::Vector2d::Zero();
+  double sole_z = 0.0;
+  bool has_sole = false;
 };
 
 // Which bodies' surfaces a line is intersected with.
@@ -87,6 +91,7 @@ struct Observer::Impl {
   Eigen::Matrix3d R_WB = Eigen::Matrix3d::Identity();
   bool has_previous_point = false;
   Eigen::Vector3d previous_p_WC = Eigen::Vector3d::Zero();
+  int stance_lost_samples = 0;  // samples left in the stance-lost hold
 
   Estimate est;
 
@@ -100,6 +105,7 @@ struct Observer::Impl {
   }
   void computeResidual();
   void odometry();
+  bool standing() const;
   void isolate();
   void lineOfAction();
   void contactPoint();
@@ -134,6 +140,14 @@ void checkConfig(const ObserverConfig& c) {
     fail("expected rank_tolerance in (0, 1), got " + std::to_string(c.rank_tolerance));
   if (!(c.stance_ratio > 0.0 && c.stance_ratio < 1.0))
     fail("expected stance_ratio in (0, 1), got " + std::to_string(c.stance_ratio));
+  if (!(c.stance_edge >= 0.0 && c.stance_edge < 0.5))
+    fail("expected stance_edge in [0, 0.5), got " + std::to_string(c.stance_edge));
+  if (!(c.stance_tilt_rate > 0.0))
+    fail("expected stance_tilt_rate > 0 rad/s, got " + std::to_string(c.stance_tilt_rate));
+  if (!(c.stance_load_tolerance > 0.0))
+    fail("expected stance_load_tolerance > 0, got " + std::to_string(c.stance_load_tolerance));
+  if (!(c.stance_hold >= 0.0 && std::isfinite(c.stance_hold)))
+    fail("expected stance_hold >= 0 s, got " + std::to_string(c.stance_hold));
 }
 
 int jointByName(const RobotModel& robot, const std::string& name, const char* where) {
@@ -200,6 +214,21 @@ Observer::Impl::Impl(const RobotModel& model, const SensorLayout& layout,
     sensor.body = f.body;
     sensor.X_BS = f.X_BF;
     sensor.p_BSole = solePoint(robot, f.body);
+    {
+      const Body& b = robot.bodies[f.body];
+      const TriangleMesh& h = b.hull_B.empty() ? b.mesh_B : b.hull_B;
+      double zmin = std::numeric_limits<double>::infinity();
+      for (const auto& v : h.vertices) zmin = std::min(zmin, v.z());
+      sensor.sole_lo = Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity());
+      sensor.sole_hi = -sensor.sole_lo;
+      for (const auto& v : h.vertices)
+        if (v.z() <= zmin + 2e-3) {
+          sensor.sole_lo = sensor.sole_lo.cwiseMin(v.head<2>());
+          sensor.sole_hi = sensor.sole_hi.cwiseMax(v.head<2>());
+          sensor.has_sole = true;
+        }
+      sensor.sole_z = sensor.has_sole ? zmin : 0.0;
+    }
     sensors.push_back(sensor);
   }
   ns = static_cast<int>(sensors.size());
@@ -419,6 +448,34 @@ void Observer::Impl::odometry() {
       s.p_WFo_anchor = dyn.pose(s.body).translation() + p_WB;
     }
   }
+}
+
+// Stance awareness (ObserverConfig::stance_check): false when the soles cannot be still.
+bool Observer::Impl::standing() const {
+  const Eigen::VectorXd& y = signals();
+  const Eigen::Vector3d omega = y.segment<3>(ch_omega);
+  if (omega.head<2>().norm() > cfg.stance_tilt_rate) return false;
+  double load = 0.0;
+  bool any = false;
+  for (int k = 0; k < ns; ++k) {
+    const Sensor& s = sensors[k];
+    const Eigen::Vector3d f_B = s.X_BS.linear() * y.segment<3>(ch_w + 6 * k);
+    const Eigen::Vector3d tau_B =
+        s.X_BS.linear() * y.segment<3>(ch_w + 6 * k + 3) + s.X_BS.translation().cross(f_B);
+    load += wrenches[k].f_W.z();
+    if (wrenches[k].f_W.z() <= cfg.stance_ratio * weight) continue;
+    any = true;
+    if (!s.has_sole) continue;
+    // Centre of pressure on the sole plane z = sole_z of the body frame.
+    const Eigen::Vector2d cop((s.sole_z * f_B.x() - tau_B.y()) / f_B.z(),
+                              (tau_B.x() + s.sole_z * f_B.y()) / f_B.z());
+    const Eigen::Vector2d edge = cfg.stance_edge * (s.sole_hi - s.sole_lo);
+    if ((cop.array() < (s.sole_lo + edge).array()).any() ||
+        (cop.array() > (s.sole_hi - edge).array()).any())
+      return false;
+  }
+  if (!any) return false;
+  return std::abs(load - (weight - est.f_W.z())) <= cfg.stance_load_tolerance * weight;
 }
 
 void Observer::Impl::isolate() {
@@ -686,6 +743,25 @@ const Estimate& Observer::update(const SensorFrame& frame) {
   } else {
     m.above = 0;
   }
+  if (m.cfg.stance_check && m.tare_count >= m.tare_samples) {
+    if (!m.standing()) {
+      m.stance_lost_samples =
+          std::max(1, static_cast<int>(std::lround(m.cfg.stance_hold * m.cfg.rate)));
+      for (Sensor& s : m.sensors) s.anchored = false;  // the soles moved: re-anchor afterwards
+    } else if (m.stance_lost_samples > 0) {
+      --m.stance_lost_samples;
+    }
+  }
+  if (m.stance_lost_samples > 0) {
+    m.detected = false;
+    m.above = 0;
+    m.has_previous_point = false;
+    est.detected = false;
+    est.status = EstimateStatus::kStanceLost;
+    est.update_seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return est;
+  }
   est.detected = m.detected;
   if (!m.detected) {
     est.status = EstimateStatus::kNoContact;
@@ -721,6 +797,7 @@ void Observer::reset() {
   m.offset.setZero();
   m.last_quat = Eigen::Vector4d(0, 0, 0, 1);
   m.p_WB.setZero();
+  m.stance_lost_samples = 0;
   for (Sensor& s : m.sensors) s.anchored = false;
 }
 

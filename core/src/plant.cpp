@@ -115,6 +115,32 @@ struct Foot {
 struct PdJoint {
   int q = -1, u = -1;  ///< Simbody indices
   double kp = 0, kd = 0, q_des = 0;
+  /// The reference ramps from q_des to q_next over the control period that starts at
+  /// Plant::Impl::ramp_t0 (first-order hold of the stabilizer's references).
+  double q_next = 0;
+};
+
+/// A leg of the stabilizer: the joints from the root to a foot body and the foot's pose in the
+/// root frame at the reference posture.
+struct Leg {
+  int foot_body = -1;
+  std::vector<int> joints;  ///< non-mimic joints of the chain, root side first
+  Eigen::Isometry3d X_RF_ref = Eigen::Isometry3d::Identity();
+};
+
+/// The stabilizer's state and gains (see PlantStabilizer).
+struct StabilizerState {
+  bool on = false;  ///< configured and applicable (compliant feet, floating base, >= 2 feet)
+  bool running = false;
+  std::vector<Leg> legs;
+  Eigen::VectorXd q_ref;   ///< the references it commands, by coordinate
+  bool model_set = false;  ///< the internal LIPM starts at the measured CoM
+  double omega = 0, tau_d = 0, tau_c = 0, k_dcm = 0, max_shift = 0;
+  Eigen::Vector2d p_ref = Eigen::Vector2d::Zero();
+  Eigen::Vector2d zmp_lo = Eigen::Vector2d::Zero(), zmp_hi = Eigen::Vector2d::Zero();
+  Eigen::Vector2d d_hat = Eigen::Vector2d::Zero(), shift = Eigen::Vector2d::Zero();
+  Eigen::Vector2d c_model = Eigen::Vector2d::Zero(), v_model = Eigen::Vector2d::Zero();
+  Eigen::Vector2d c_model0 = Eigen::Vector2d::Zero(), c_int = Eigen::Vector2d::Zero();
 };
 
 struct FrictionJoint {
@@ -186,6 +212,8 @@ struct Plant::Impl {
   double settle_c_lin = 0, settle_c_ang = 0;
   double k_n = 0, c_n = 0, k_t = 0, d_t = 0;
   double period = 0.005;
+  StabilizerState stab;
+  double ramp_t0 = 0;     ///< simulation time the PD references started ramping to q_next
   double t_offset = 0;    ///< simulation time of plant time 0
   long sample = 0;        ///< index of the next sample
   long period_index = 0;  ///< control periods simulated since construction (settling included)
@@ -226,7 +254,9 @@ struct Plant::Impl {
   }
 
   double pdTorque(const PdJoint& p, const SimTK::State& s) const {
-    return p.kp * (p.q_des - s.getQ()[p.q]) - p.kd * s.getU()[p.u];
+    const double a = std::clamp((s.getTime() - ramp_t0) / period, 0.0, 1.0);
+    const double q_des = p.q_des + a * (p.q_next - p.q_des);
+    return p.kp * (q_des - s.getQ()[p.q]) - p.kd * s.getU()[p.u];
   }
 
   void calcForces(const SimTK::State& s, SimTK::Vector_<SimTK::SpatialVec>& body_forces,
@@ -349,6 +379,9 @@ struct Plant::Impl {
   }
 
   void build();
+  void buildStabilizer(const std::vector<Eigen::Isometry3d>& X_RB, const Eigen::Isometry3d& X_WR,
+                       const Eigen::Vector3d& c_R);
+  void stabilize(const SimTK::State& s);
   void placeAndSettle();
   void advance();
   void sampleInto(SensorFrame* sensors, TruthFrame* truth);
@@ -666,7 +699,7 @@ void Plant::Impl::build() {
     p.u = sb.joint_u[k];
     p.kp = gains[j.coordinate].kp;
     p.kd = gains[j.coordinate].kd;
-    p.q_des = q_des[j.coordinate];
+    p.q_des = p.q_next = q_des[j.coordinate];
   }
   // Joint friction.
   for (const auto& [name, jf] : c.joint_friction) {
@@ -726,6 +759,8 @@ void Plant::Impl::build() {
   k_t = c.contact.tangential_stiffness > 0 ? c.contact.tangential_stiffness : k_n;
   d_t = 2.0 * 0.3 * std::sqrt(k_t * m_total / std::max(npoints, 1));
 
+  buildStabilizer(X_RB, X_WR, c_all / std::max(m_total, 1e-9));
+
   // Noise: per-joint torque bias, drawn once.
   torque_bias = Eigen::VectorXd::Zero(n);
   for (int i = 0; i < n; ++i) torque_bias[i] = gauss(noise.torque_bias);
@@ -758,10 +793,140 @@ void Plant::Impl::build() {
   integ->initialize(state);
 }
 
+void Plant::Impl::buildStabilizer(const std::vector<Eigen::Isometry3d>& X_RB,
+                                  const Eigen::Isometry3d& X_WR, const Eigen::Vector3d& c_R) {
+  const PlantStabilizer& c = config.stabilizer;
+  for (const auto& [name, v] :
+       std::map<std::string, double>{{"disturbance_time", c.disturbance_time},
+                                     {"com_time", c.com_time},
+                                     {"dcm_gain", c.dcm_gain},
+                                     {"max_shift", c.max_shift}})
+    if (!(v >= 0.0 && std::isfinite(v)))
+      throw std::invalid_argument("PlantStabilizer: " + name + " must be >= 0 (0 = auto), got " +
+                                  std::to_string(v));
+  stab.q_ref = q_des;
+  stab.on = c.enabled && compliant && robot.floating_base && feet.size() >= 2;
+  if (!stab.on) return;
+  const Eigen::Vector3d c_W = X_WR * c_R;
+  const double z_c = std::max(c_W.z(), 0.05);
+  const double g = config.gravity;
+  stab.omega = std::sqrt(g / z_c);
+  stab.tau_d = c.disturbance_time > 0 ? c.disturbance_time : 0.1 / stab.omega;
+  stab.tau_c = c.com_time;
+  stab.k_dcm = c.dcm_gain > 0 ? c.dcm_gain : 2.0;
+  if (!(c.margin >= 0.0 && c.margin < 0.5))
+    throw std::invalid_argument("PlantStabilizer: margin must be in [0, 0.5), got " +
+                                std::to_string(c.margin));
+  stab.max_shift = c.max_shift > 0 ? c.max_shift : 0.2 * z_c;
+  // Reference ZMP: the centre of the support polygon's bounding box (the midpoint of the feet in
+  // double support, as a pattern generator puts it).
+  Eigen::Vector2d lo = Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity());
+  Eigen::Vector2d hi = -lo;
+  for (const Foot& foot : feet)
+    for (const Eigen::Vector3d& p : foot.points_B) {
+      const Eigen::Vector2d w = (X_WR * X_RB[foot.body] * p).head<2>();
+      lo = lo.cwiseMin(w);
+      hi = hi.cwiseMax(w);
+    }
+  stab.p_ref = 0.5 * (lo + hi);
+  stab.zmp_lo = lo + c.margin * (hi - lo);
+  stab.zmp_hi = hi - c.margin * (hi - lo);
+  for (const Foot& foot : feet) {
+    Leg leg;
+    leg.foot_body = foot.body;
+    for (int j : robot.chainTo(foot.body))
+      if (!robot.joints[j].isMimic()) leg.joints.push_back(j);
+    leg.X_RF_ref = X_RB[foot.body];
+    stab.legs.push_back(leg);
+  }
+}
+
+void Plant::Impl::stabilize(const SimTK::State& s) {
+  StabilizerState& st = stab;
+  const double T = period;
+  // 1. ZMP from the foot wrenches.
+  Eigen::Vector3d f = Eigen::Vector3d::Zero(), m_O = Eigen::Vector3d::Zero();
+  for (size_t k = 0; k < feet.size(); ++k) {
+    SimTK::SpatialVec F;
+    footWrenchW(static_cast<int>(k), s, &F);
+    const Eigen::Vector3d o = toEigen(sb.bodies[feet[k].body].getBodyOriginLocation(s));
+    f += toEigen(F[1]);
+    m_O += toEigen(F[0]) + o.cross(toEigen(F[1]));
+  }
+  const double weight = robot.totalMass() * config.gravity;
+  if (f.z() > 0.2 * weight) {
+    const Eigen::Vector2d p(-m_O.y() / f.z(), m_O.x() / f.z());
+    // 2. External moment as a ZMP offset, LIPM: p = c - c_ddot / omega^2 + d.
+    const Eigen::Vector2d c = toEigen(sb.matter.calcSystemMassCenterLocationInGround(s)).head<2>();
+    const Eigen::Vector2d a =
+        toEigen(sb.matter.calcSystemMassCenterAccelerationInGround(s)).head<2>();
+    const Eigen::Vector2d d = p - c + a / (st.omega * st.omega);
+    if (!st.model_set) {
+      st.model_set = true;
+      st.c_model = st.c_model0 = c;
+      st.d_hat = d;
+    }
+    st.d_hat += (T / st.tau_d) * (d - st.d_hat);
+    // 3. Divergent component of motion (DCM, capture point) of the internal LIPM, its
+    // equilibrium with the push (leaning into it until the ZMP is back at p_ref), and the ZMP
+    // that brings it there, clamped to the support area.
+    const Eigen::Vector2d xi = st.c_model + st.v_model / st.omega;
+    const Eigen::Vector2d xi_eq = st.p_ref - st.d_hat;
+    Eigen::Vector2d p_des = xi + st.d_hat + st.k_dcm * (xi - xi_eq);
+    p_des = p_des.cwiseMax(st.zmp_lo).cwiseMin(st.zmp_hi);
+    // 4. The CoM the LIPM gives for that ZMP, and the root shift that puts the robot's CoM there
+    // (the feed-forward shift plus an integral of the measured CoM's error).
+    const Eigen::Vector2d a_model = st.omega * st.omega * (st.c_model - p_des + st.d_hat);
+    st.v_model += T * a_model;
+    st.c_model += T * st.v_model;
+    if (st.tau_c > 0) st.c_int += (T / st.tau_c) * (st.c_model - c);
+    st.shift = st.c_model - st.c_model0 + st.c_int;
+    const double n = st.shift.norm();
+    if (n > st.max_shift) st.shift *= st.max_shift / n;
+  }
+  // 5. Leg inverse kinematics: one damped Gauss-Newton step per leg toward the shifted foot pose.
+  const std::vector<Eigen::Isometry3d> X_RB = robot.bodyPosesInRoot(st.q_ref);
+  for (const Leg& leg : st.legs) {
+    const Eigen::Isometry3d& X_RF = X_RB[leg.foot_body];
+    Eigen::Matrix<double, 6, 1> e;
+    e.head<3>() = leg.X_RF_ref.translation() - Eigen::Vector3d(st.shift.x(), st.shift.y(), 0.0) -
+                  X_RF.translation();
+    const Eigen::AngleAxisd r(leg.X_RF_ref.linear() * X_RF.linear().transpose());
+    e.tail<3>() = r.angle() * r.axis();
+    const int nj = static_cast<int>(leg.joints.size());
+    Eigen::MatrixXd J(6, nj);
+    for (int i = 0; i < nj; ++i) {
+      const Joint& j = robot.joints[leg.joints[i]];
+      const Eigen::Isometry3d X_RJ = X_RB[j.parent_body] * j.X_PJ;
+      const Eigen::Vector3d ax = X_RJ.linear() * j.axis_J.normalized();
+      if (j.type == JointType::kPrismatic) {
+        J.col(i) << ax, Eigen::Vector3d::Zero();
+      } else {
+        J.col(i) << ax.cross(X_RF.translation() - X_RJ.translation()), ax;
+      }
+    }
+    const Eigen::Matrix<double, 6, 6> JJt =
+        J * J.transpose() + 1e-6 * Eigen::Matrix<double, 6, 6>::Identity();
+    const Eigen::VectorXd dq = J.transpose() * JJt.ldlt().solve(e);
+    for (int i = 0; i < nj; ++i) {
+      const Joint& j = robot.joints[leg.joints[i]];
+      double& q = st.q_ref[j.coordinate];
+      q = std::clamp(q + dq[i], j.lower, j.upper);
+    }
+  }
+  // The new references are reached at the end of the next control period.
+  ramp_t0 = s.getTime();
+  for (size_t i = 0; i < pd.size(); ++i) {
+    pd[i].q_des = pd[i].q_next;
+    pd[i].q_next = st.q_ref[i];
+  }
+}
+
 void Plant::Impl::advance() {
   ++period_index;
   const double t_next = static_cast<double>(period_index) * period;
   while (integ->getTime() < t_next) integ->stepTo(t_next, t_next);
+  if (stab.running) stabilize(integ->getState());
   if (updateFriction(integ->getState())) {
     SimTK::State& s = integ->updAdvancedState();
     s.invalidateAllCacheAtOrAbove(SimTK::Stage::Dynamics);
@@ -779,7 +944,10 @@ void Plant::Impl::placeAndSettle() {
   settling = true;
   // Hold the base damped for the first 80 % of the settling time, then let it go.
   const long release = (n * 4) / 5;
+  // The stabilizer starts when the base is released (the damping would carry its moments).
+  stab.running = stab.on && n == 0;
   for (long i = 0; i < n; ++i) {
+    if (i == release) stab.running = stab.on;
     if (i == release && base_damping) {
       base_damping = false;
       SimTK::State& s = integ->updAdvancedState();

@@ -22,6 +22,8 @@ const char* toString(EstimateStatus status) {
       return "line_undetermined";
     case EstimateStatus::kNotIsolated:
       return "not_isolated";
+    case EstimateStatus::kStanceLost:
+      return "stance_lost";
   }
   return "unknown";
 }

@@ -86,6 +86,7 @@ Metrics computeMetrics(const RobotModel& robot, const std::vector<Estimate>& est
     update.push_back(estimates[k].update_seconds);
     detected[k] = estimates[k].detected;
     m.detected_samples += detected[k] ? 1 : 0;
+    m.stance_lost_samples += estimates[k].status == EstimateStatus::kStanceLost ? 1 : 0;
   }
   m.update_seconds = computeStat(update);
   if (!m.has_truth) {
@@ -241,6 +242,7 @@ nlohmann::json toJson(const Metrics& m) {
   j["has_truth"] = m.has_truth;
   j["samples"] = m.samples;
   j["detected_samples"] = m.detected_samples;
+  j["stance_lost_samples"] = m.stance_lost_samples;
   j["threshold_N"] = m.threshold;
   j["period_s"] = m.period;
   j["update_time_s"] = toJson(m.update_seconds);

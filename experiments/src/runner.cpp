@@ -514,6 +514,11 @@ std::string summaryTable(const RunResult& r) {
             .c_str());
     out << buf;
   }
+  // Samples where the robot was not standing on still soles (no contact estimated), apart.
+  for (const auto& v : r.variants)
+    if (v.metrics.stance_lost_samples > 0)
+      out << (v.name.empty() ? "default" : v.name) << ": " << v.metrics.stance_lost_samples
+          << " samples stance lost (robot not standing on still soles; no estimate)\n";
   if (!r.contact_names.empty() && !r.variants.empty() && r.variants.front().metrics.has_truth) {
     out << "\n";
     std::string head = "contact              true link             ";

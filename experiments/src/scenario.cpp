@@ -254,7 +254,7 @@ class Parser {
 
   void parseSimulation(const YAML::Node& n) {
     checkKeys(n, "simulation",
-              {"duration", "rate", "seed", "feet", "joint_friction", "model_error"});
+              {"duration", "rate", "seed", "feet", "joint_friction", "model_error", "stabilizer"});
     requireKey(n, "simulation", "duration");
     ScenarioSimulation& s = sc_->simulation;
     s.duration = positive(n["duration"], "simulation.duration", " (s)");
@@ -285,6 +285,7 @@ class Parser {
         s.joint_friction[it->first.Scalar()] = fr;
       }
     }
+    if (n["stabilizer"]) s.stabilizer = boolean(n["stabilizer"], "simulation.stabilizer");
     if (n["model_error"]) {
       s.model_error = nonNegative(n["model_error"], "simulation.model_error", " (percent)");
       if (s.model_error >= 100.0)
@@ -655,6 +656,7 @@ PlantConfig toPlantConfig(const Scenario& sc, const RobotModel& robot) {
                     ? PlantConfig::Feet::kWelded
                     : PlantConfig::Feet::kCompliant;
   config.posture = sc.robot.posture;
+  config.stabilizer.enabled = sc.simulation.stabilizer;
   config.joint_friction = sc.simulation.joint_friction;
   config.joint_friction.erase("*");
   if (auto all = sc.simulation.joint_friction.find("*"); all != sc.simulation.joint_friction.end())
@@ -697,6 +699,10 @@ PlantConfig toPlantConfig(const Scenario& sc, const RobotModel& robot) {
 ObserverConfig toObserverConfig(const ScenarioObserver& o, double rate) {
   ObserverConfig c;
   c.rate = rate;
+  // A scenario's defaults fit a new user's robot and contacts, not the paper's (docs/scenario.md):
+  // the robust isolation, and the entry crossing of a force pushing on the robot.
+  c.isolation = ObserverConfig::Isolation::kRobust;
+  c.selection = ObserverConfig::Selection::kPush;
   if (o.threshold_abs) c.threshold_abs = *o.threshold_abs;
   if (o.threshold_ratio) c.threshold_ratio = *o.threshold_ratio;
   if (o.residual)

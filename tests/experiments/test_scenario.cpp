@@ -4,8 +4,8 @@
 
 #include <string>
 
-#include "proprio/experiments/scenario.h"
 #include "proprio/core/urdf_loader.h"
+#include "proprio/experiments/scenario.h"
 #include "support/test_support.h"
 
 namespace proprio {
@@ -126,6 +126,27 @@ TEST(Scenario, ParsesEveryKey) {
   EXPECT_DOUBLE_EQ(oc.threshold_abs, 8.0);
   EXPECT_DOUBLE_EQ(oc.joint_thresholds.at("r_elbow"), 0.3);
   EXPECT_DOUBLE_EQ(oc.rate, 200.0);
+}
+
+TEST(Scenario, DefaultsFitANewUserAndTheStabilizerSwitches) {
+  const std::string minimal =
+      "robot: {urdf: " + test::ownModelUrdf() + "}\nsimulation: {duration: 1.0}\n";
+  Scenario sc = parse(minimal);
+  validateScenario(&sc, robot());
+  const ObserverConfig oc = toObserverConfig(sc.variants[0].observer, 200.0);
+  EXPECT_EQ(oc.isolation, ObserverConfig::Isolation::kRobust);
+  EXPECT_EQ(oc.selection, ObserverConfig::Selection::kPush);
+  EXPECT_FALSE(toPlantConfig(sc, robot()).stabilizer.enabled);
+  Scenario on = parse("robot: {urdf: " + test::ownModelUrdf() +
+                      "}\nsimulation: {duration: 1.0, stabilizer: true}\n");
+  validateScenario(&on, robot());
+  EXPECT_TRUE(toPlantConfig(on, robot()).stabilizer.enabled);
+  // The paper's file names the paper's settings.
+  Scenario paper =
+      parseScenarioFile(std::string(PROPRIO_SOURCE_DIR) + "/experiments/paper_sim_elbows.yaml");
+  const ObserverConfig po = toObserverConfig(paper.variants[0].observer, 200.0);
+  EXPECT_EQ(po.isolation, ObserverConfig::Isolation::kPaper);
+  EXPECT_EQ(po.selection, ObserverConfig::Selection::kPull);
 }
 
 TEST(Scenario, PaperScenariosAreValid) {

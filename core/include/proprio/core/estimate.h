@@ -11,6 +11,9 @@ enum class EstimateStatus {
   kContact,           ///< detected, link isolated, line determined
   kLineUndetermined,  ///< detected and isolated, but the rows used leave the line undetermined
   kNotIsolated,       ///< detected, but no joint carries excess torque
+  /// The robot no longer stands on still soles (ObserverConfig::stance_check): the leg odometry
+  /// and the contact model do not hold, so no contact is reported (no link, not detected).
+  kStanceLost,
 };
 const char* toString(EstimateStatus status);
 

@@ -119,6 +119,21 @@ struct ObserverConfig {
   /// Leg odometry: a foot carries weight when its sensor's vertical force exceeds this fraction
   /// of the robot's weight.
   double stance_ratio = 0.1;
+
+  /// Stance awareness: the robot stands on still soles only while (1) every foot carrying more
+  /// than stance_ratio of the weight has its centre of pressure inside its sole, farther than
+  /// stance_edge (a fraction of the sole's length or width) from the sole's edge (the sole's
+  /// extent is the bounding box of its hull's bottom vertices, in the foot body frame); (2) some
+  /// foot carries weight; (3) the base's horizontal angular velocity (gyro) stays below
+  /// stance_tilt_rate; (4) the feet's vertical load stays within stance_load_tolerance of the
+  /// weight minus the estimated contact's vertical force. Otherwise the estimate is
+  /// EstimateStatus::kStanceLost (no link, not detected), for at least stance_hold seconds after
+  /// the last violation, and the leg odometry re-anchors the soles afterwards.
+  bool stance_check = true;
+  double stance_edge = 0.05;
+  double stance_tilt_rate = 0.5;        ///< rad/s
+  double stance_load_tolerance = 0.25;  ///< fraction of the weight
+  double stance_hold = 0.2;             ///< s
 };
 
 /// The observer. Built once from a model (which may be a perturbed one) and a sensor layout;

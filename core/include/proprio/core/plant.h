@@ -157,6 +157,55 @@ struct PlantGains {
   std::map<std::string, Gain> overrides;  ///< by joint name
 };
 
+/// Standing stabilizer of the plant's controller (floating-base robots with two or more feet on
+/// compliant floors; nothing happens otherwise). It only moves the PD references q_des, once per
+/// control period, from what a real controller reads: the foot force/torque sensors (without
+/// their noise, so the run does not depend on the noise draws), the joint encoders and the IMU
+/// (the true state here). The motor torques carry its effect, so an observer that models the
+/// PD-controlled robot needs no knowledge of it.
+///
+/// The scheme is ZMP/DCM feedback for position-controlled humanoids (Kajita et al., "Biped walking
+/// stabilization based on linear inverted pendulum tracking", IROS 2010; Englsberger et al.'s
+/// divergent component of motion), reduced to standing:
+///  1. measured ZMP p from the foot wrenches (total centre of pressure on the floor z = 0);
+///  2. external-moment estimate as a ZMP offset from the linear inverted pendulum (LIPM)
+///     p = c - c_ddot / omega^2 + d, omega^2 = g / z_c: d_hat = LPF(p - c + c_ddot / omega^2)
+///     (c, c_ddot the CoM and its acceleration; first-order LPF, time constant disturbance_time);
+///  3. an internal LIPM (c_m, v_m) whose DCM xi = c_m + v_m / omega is driven to its equilibrium
+///     with the push, xi_eq = p_ref - d_hat (the robot leans into a sustained push until its ZMP
+///     is back at p_ref, the centre of the feet's support box), by the ZMP
+///     p_des = xi + d_hat + dcm_gain (xi - xi_eq), clamped to the support box shrunk by `margin`
+///     of its extent on each side; c_m_ddot = omega^2 (c_m - p_des + d_hat);
+///  4. the root shift s = c_m - c_m(0) (plus, with com_time > 0, an integral of the measured
+///     CoM's error), at most max_shift;
+///  5. leg inverse kinematics (one damped Gauss-Newton step per period on each leg's joints, the
+///     leg's 6xN Jacobian in the root frame): every foot keeps its pose relative to the root
+///     except for the shift -s, so the soles stay flat and the torso upright.
+/// The new references are ramped over the next control period (first-order hold), so the PD
+/// torque stays continuous and the implicit integrator is not restarted. It starts when the
+/// settling releases the base.
+///
+/// Auto gains (0 = auto) from the robot's size: z_c the CoM height at the posture, omega =
+/// sqrt(g / z_c) (3.6 rad/s for the project's robot, 3.3 for JVRC-1), disturbance_time =
+/// 0.1 / omega, dcm_gain 2, max_shift 0.2 z_c. The mass cancels out of the LIPM; the joint
+/// servo that realizes the shift is the mass-derived PD (PlantGains).
+///
+/// Status: off by default. It holds a 30 N side push at shoulder height that topples the
+/// project's robot without it, but not the 40 N pushes from every direction that issue 8 asks
+/// for: a push ramped in over 0.5 s moves the needed ZMP offset at d' = f h / (m g T_ramp)
+/// (0.25 m/s for 40 N at 1.25 m on 40 kg), and the ankle strategy keeps the ZMP in the foot
+/// only if d' / omega (7 cm) is well inside the half foot (10 cm); the tracking lag of the
+/// PD-held legs eats the rest. When on, it also re-centres the CoM after the release, which
+/// leaves the robot swaying for about a second.
+struct PlantStabilizer {
+  bool enabled = false;
+  double disturbance_time = 0.0;  ///< s, LPF of the external-moment estimate (0 = auto)
+  double com_time = 0.0;          ///< s, integral time on the measured CoM (0 = none)
+  double dcm_gain = 0.0;          ///< k of the DCM feedback (0 = auto: 2)
+  double margin = 0.1;            ///< fraction of the support extent kept free at its edges
+  double max_shift = 0.0;         ///< m, largest root shift (0 = auto: 0.2 of the CoM height)
+};
+
 struct PlantConfig {
   double rate = 200.0;  ///< control and sensor rate, Hz
   std::uint64_t seed = 1;
@@ -181,6 +230,7 @@ struct PlantConfig {
   std::string imu_frame;
   PlantContact contact;
   PlantGains gains;
+  PlantStabilizer stabilizer;
   /// Simbody integrator. kCPodes (implicit BDF with Newton iterations) takes steps of up to a
   /// control period through the stiff PD and contact; the explicit, error-controlled ones are
   /// slower (their step is bounded by the stiffest joint) and get PD damping computed on the

@@ -68,6 +68,9 @@ struct Metrics {
   int inside_samples = 0;   ///< truth in contact
   int outside_samples = 0;  ///< truth not in contact
   int detected_samples = 0;
+  /// Samples with EstimateStatus::kStanceLost (the robot not standing on still soles): never
+  /// detected, counted apart.
+  int stance_lost_samples = 0;
   double threshold = 0.0;  ///< N
   double period = 0.0;     ///< s
   std::vector<WindowMetrics> windows;

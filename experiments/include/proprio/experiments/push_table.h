@@ -1,0 +1,58 @@
+#pragma once
+/// @file
+/// The standing-push table of issue 8: a robot in a posture is pushed horizontally from 8
+/// directions (at shoulder height on the torso, or on both elbows at once), with the plant's
+/// stabilizer on or off; per case the largest base tilt and the largest motion of a sole contact
+/// point (lifting or slipping) over the run, measured on the plant's true state.
+
+#include <map>
+#include <string>
+#include <vector>
+
+#include "proprio/core/plant.h"
+#include "proprio/core/robot_model.h"
+
+namespace proprio {
+
+enum class PushSite {
+  kShoulder,  ///< one force on the torso at the height of the shoulder joints, midway between them
+  kElbows,    ///< one force on each elbow link (at the elbow joint's origin), the same vector
+};
+const char* toString(PushSite site);
+
+struct PushCase {
+  PushSite site = PushSite::kShoulder;
+  double direction_deg = 0.0;  ///< direction of the force in the floor plane: 0 = +x (forward)
+  double force_N = 40.0;       ///< per force
+  double ramp_s = 0.5;
+  double hold_s = 10.0;
+  double start_s = 0.2;
+  bool stabilizer = true;
+  std::map<std::string, double> posture;
+  PlantConfig base;  ///< everything else (posture, contacts and the stabilizer switch are set)
+};
+
+struct PushResult {
+  double max_tilt_rad = 0.0;       ///< largest rotation of the root body from its pose at t = 0
+  double max_sole_motion_m = 0.0;  ///< largest 3D displacement of a sole contact point from t = 0
+  double max_sole_lift_m = 0.0;    ///< largest rise of a sole contact point
+  double max_sole_slip_m = 0.0;    ///< largest horizontal displacement of a sole contact point
+  bool fell = false;               ///< the tilt exceeded 0.5 rad
+  double wall_s = 0.0;
+  /// Holds by the issue's criterion: no sole point moved more than 2 mm.
+  bool held(double tolerance_m = 2e-3) const { return max_sole_motion_m <= tolerance_m; }
+};
+
+/// The force(s) of a case on `robot` (link names and points found from the joint names: the
+/// shoulder joints are the first joints named "*shoulder*" of each arm, the elbow joints the first
+/// "*elbow*"). @throws std::invalid_argument when the robot has no such joints.
+std::vector<ExternalForce> pushForces(const RobotModel& robot, const PushCase& c);
+
+/// Runs one case (settling, then start_s + ramp_s + hold_s of simulation).
+PushResult runPush(const RobotModel& robot, const PushCase& c);
+
+/// The paper's standing posture (experiments/paper_sim_elbows.yaml) with the robot's joint names:
+/// the project's (r_hip_pitch, ...) or JVRC-1's (R_HIP_P, ...).
+std::map<std::string, double> paperPosture(const RobotModel& robot);
+
+}  // namespace proprio

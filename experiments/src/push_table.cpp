@@ -1,0 +1,142 @@
+#include "proprio/experiments/push_table.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <stdexcept>
+
+namespace proprio {
+
+namespace {
+
+std::string lower(std::string s) {
+  for (char& ch : s) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+  return s;
+}
+
+// The first joint of each chain whose name contains `what` (its parent joint's name does not).
+std::vector<int> firstJointsNamed(const RobotModel& robot, const std::string& what) {
+  std::vector<int> out;
+  for (size_t k = 0; k < robot.joints.size(); ++k) {
+    const Joint& j = robot.joints[k];
+    if (j.isMimic() || lower(j.name).find(what) == std::string::npos) continue;
+    const int pj = robot.bodies[j.parent_body].parent_joint;
+    if (pj >= 0 && lower(robot.joints[pj].name).find(what) != std::string::npos) continue;
+    out.push_back(static_cast<int>(k));
+  }
+  return out;
+}
+
+}  // namespace
+
+const char* toString(PushSite site) { return site == PushSite::kShoulder ? "shoulder" : "elbows"; }
+
+std::vector<ExternalForce> pushForces(const RobotModel& robot, const PushCase& c) {
+  const double a = c.direction_deg * M_PI / 180.0;
+  ExternalForce e;
+  e.f = c.force_N * Eigen::Vector3d(std::cos(a), std::sin(a), 0.0);
+  e.start = c.start_s;
+  e.ramp = c.ramp_s;
+  std::vector<ExternalForce> out;
+  if (c.site == PushSite::kShoulder) {
+    const std::vector<int> sh = firstJointsNamed(robot, "shoulder");
+    if (sh.size() != 2)
+      throw std::invalid_argument("pushForces: robot '" + robot.name +
+                                  "' needs two joints named '*shoulder*' at the top of the arms, "
+                                  "found " +
+                                  std::to_string(sh.size()));
+    const int torso = robot.joints[sh[0]].parent_body;
+    Eigen::Vector3d p = Eigen::Vector3d::Zero();
+    // Both shoulder joints' origins in the torso frame (through the chain when they differ).
+    const std::vector<Eigen::Isometry3d> X_RB =
+        robot.bodyPosesInRoot(Eigen::VectorXd::Zero(robot.dof()));
+    for (int k : sh) {
+      const Joint& j = robot.joints[k];
+      p += X_RB[torso].inverse() * (X_RB[j.parent_body] * j.X_PJ.translation());
+    }
+    e.link = robot.bodies[torso].name;
+    e.p_L = p / 2.0;
+    e.p_L.y() = 0.0;
+    out.push_back(e);
+  } else {
+    const std::vector<int> el = firstJointsNamed(robot, "elbow");
+    if (el.size() != 2)
+      throw std::invalid_argument("pushForces: robot '" + robot.name +
+                                  "' needs two joints named '*elbow*', found " +
+                                  std::to_string(el.size()));
+    for (int k : el) {
+      e.link = robot.bodies[robot.joints[k].child_body].name;
+      e.p_L = Eigen::Vector3d::Zero();
+      out.push_back(e);
+    }
+  }
+  return out;
+}
+
+PushResult runPush(const RobotModel& robot, const PushCase& c) {
+  PlantConfig config = c.base;
+  config.posture = c.posture;
+  config.stabilizer.enabled = c.stabilizer;
+  config.contacts = pushForces(robot, c);
+  const auto t0 = std::chrono::steady_clock::now();
+  Plant plant(robot, config);
+  const auto soles = [&](std::vector<Eigen::Vector3d>* p) {
+    const RobotState x = plant.trueState();
+    const std::vector<Eigen::Isometry3d> X_RB = robot.bodyPosesInRoot(x.q);
+    p->clear();
+    for (size_t k = 0; k < plant.footBodies().size(); ++k)
+      for (const Eigen::Vector3d& v : plant.footPoints(static_cast<int>(k)))
+        p->push_back(x.X_WB * X_RB[plant.footBodies()[k]] * v);
+  };
+  std::vector<Eigen::Vector3d> p0, p;
+  soles(&p0);
+  const Eigen::Matrix3d R0 = plant.trueState().X_WB.linear();
+  PushResult r;
+  const double t_end = c.start_s + c.ramp_s + c.hold_s;
+  while (plant.time() < t_end) {
+    plant.step(nullptr, nullptr);
+    const RobotState x = plant.trueState();
+    r.max_tilt_rad =
+        std::max(r.max_tilt_rad, Eigen::AngleAxisd(R0.transpose() * x.X_WB.linear()).angle());
+    soles(&p);
+    for (size_t i = 0; i < p.size(); ++i) {
+      const Eigen::Vector3d d = p[i] - p0[i];
+      r.max_sole_motion_m = std::max(r.max_sole_motion_m, d.norm());
+      r.max_sole_lift_m = std::max(r.max_sole_lift_m, d.z());
+      r.max_sole_slip_m = std::max(r.max_sole_slip_m, d.head<2>().norm());
+    }
+    if (r.max_tilt_rad > 0.5) {
+      r.fell = true;
+      break;
+    }
+  }
+  r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return r;
+}
+
+std::map<std::string, double> paperPosture(const RobotModel& robot) {
+  const bool jvrc = robot.hasFrame("R_HIP_P_LINK") || [&] {
+    for (const Joint& j : robot.joints)
+      if (j.name == "R_HIP_P") return true;
+    return false;
+  }();
+  if (jvrc)
+    return {{"R_HIP_P", -0.3},      {"R_KNEE", 0.6},        {"R_ANKLE_P", -0.3},
+            {"L_HIP_P", -0.3},      {"L_KNEE", 0.6},        {"L_ANKLE_P", -0.3},
+            {"R_SHOULDER_P", -0.5}, {"L_SHOULDER_P", -0.5}, {"R_SHOULDER_R", -0.2},
+            {"L_SHOULDER_R", 0.2},  {"R_ELBOW_P", -0.5},    {"L_ELBOW_P", -0.5}};
+  return {{"r_hip_pitch", -0.3},
+          {"r_knee", 0.6},
+          {"r_ankle_pitch", -0.3},
+          {"l_hip_pitch", -0.3},
+          {"l_knee", 0.6},
+          {"l_ankle_pitch", -0.3},
+          {"r_shoulder_pitch", -0.5},
+          {"l_shoulder_pitch", -0.5},
+          {"r_shoulder_roll", -0.2},
+          {"l_shoulder_roll", 0.2},
+          {"r_elbow", -0.5},
+          {"l_elbow", -0.5}};
+}
+
+}  // namespace proprio

@@ -1,0 +1,84 @@
+// Stance awareness (issue 8): a push too strong for the robot topples it (stabilizer off); before
+// the fall the estimate is right, during the fall it is kStanceLost and names no link. Ground truth
+// (the push, the base tilt) comes from the plant.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "proprio/core/observer.h"
+#include "proprio/core/plant.h"
+#include "proprio/core/urdf_loader.h"
+#include "support/test_support.h"
+
+namespace proprio {
+namespace {
+
+TEST(Stance, ATopplingPushEndsInStanceLostWithNoLink) {
+  const RobotModel robot = loadUrdf(test::ownModelUrdf());
+  PlantConfig pc;
+  pc.stabilizer.enabled = false;
+  ExternalForce push;
+  push.link = "torso_link";
+  push.p_L = Eigen::Vector3d(0.0, 0.0, 0.2);
+  push.f = Eigen::Vector3d(60.0, 0.0, 0.0);  // 60 N forward at chest height: far too strong
+  push.start = 0.5;
+  push.ramp = 0.5;
+  pc.contacts = {push};
+  Plant plant(robot, pc);
+  ObserverConfig oc;
+  oc.rate = pc.rate;
+  oc.isolation = ObserverConfig::Isolation::kRobust;
+  oc.selection = ObserverConfig::Selection::kPush;
+  Observer observer(robot, plant.layout(), oc);
+  const Eigen::Matrix3d R0 = plant.trueState().X_WB.linear();
+  SensorFrame s;
+  TruthFrame truth;
+  int before = 0, before_right = 0, falling = 0, falling_lost = 0, falling_named = 0;
+  double max_tilt = 0.0;
+  while (plant.time() < 2.5) {
+    plant.step(&s, &truth);
+    const Estimate& e = observer.update(s);
+    const double tilt = Eigen::AngleAxisd(R0.transpose() * plant.trueState().X_WB.linear()).angle();
+    max_tilt = std::max(max_tilt, tilt);
+    const double f_true = truth.contacts.empty() ? 0.0 : truth.contacts[0].f_W.norm();
+    if (tilt < 0.01 && f_true > 10.0 && f_true < 40.0) {
+      // Before the fall, pushed: detected, on the torso, force right within 15 %.
+      ++before;
+      if (e.status == EstimateStatus::kContact && robot.bodies[e.body].name == "torso_link" &&
+          (e.f_W - truth.contacts[0].f_W).norm() < 0.15 * f_true)
+        ++before_right;
+    }
+    if (tilt > 0.1) {
+      ++falling;
+      if (e.status == EstimateStatus::kStanceLost) ++falling_lost;
+      if (e.body >= 0) ++falling_named;
+    }
+  }
+  RecordProperty("max_tilt_rad", std::to_string(max_tilt));
+  ASSERT_GT(max_tilt, 0.5) << "the push was meant to topple the robot";
+  ASSERT_GT(before, 20);
+  EXPECT_GT(before_right, 0.9 * before) << before_right << " of " << before;
+  ASSERT_GT(falling, 10);
+  EXPECT_EQ(falling_lost, falling);
+  EXPECT_EQ(falling_named, 0);
+}
+
+TEST(Stance, StandingStillIsNeverStanceLost) {
+  const RobotModel robot = loadUrdf(test::ownModelUrdf());
+  PlantConfig pc;
+  pc.noise = NoiseConfig::realistic();
+  Plant plant(robot, pc);
+  ObserverConfig oc;
+  oc.rate = pc.rate;
+  Observer observer(robot, plant.layout(), oc);
+  SensorFrame s;
+  int lost = 0;
+  while (plant.time() < 3.0) {
+    plant.step(&s, nullptr);
+    if (observer.update(s).status == EstimateStatus::kStanceLost) ++lost;
+  }
+  EXPECT_EQ(lost, 0);
+}
+
+}  // namespace
+}  // namespace proprio
