@@ -475,7 +475,8 @@ bool Observer::Impl::standing() const {
       return false;
   }
   if (!any) return false;
-  return std::abs(load - (weight - est.f_W.z())) <= cfg.stance_load_tolerance * weight;
+  // The raw residual's force: the momentum observer's estimate lags the wrenches.
+  return std::abs(load - (weight - raw_residual[5])) <= cfg.stance_load_tolerance * weight;
 }
 
 void Observer::Impl::isolate() {

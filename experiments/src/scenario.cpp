@@ -703,6 +703,7 @@ ObserverConfig toObserverConfig(const ScenarioObserver& o, double rate) {
   // the robust isolation, and the entry crossing of a force pushing on the robot.
   c.isolation = ObserverConfig::Isolation::kRobust;
   c.selection = ObserverConfig::Selection::kPush;
+  c.stance_check = true;
   if (o.threshold_abs) c.threshold_abs = *o.threshold_abs;
   if (o.threshold_ratio) c.threshold_ratio = *o.threshold_ratio;
   if (o.residual)

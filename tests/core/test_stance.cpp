@@ -29,6 +29,7 @@ TEST(Stance, ATopplingPushEndsInStanceLostWithNoLink) {
   oc.rate = pc.rate;
   oc.isolation = ObserverConfig::Isolation::kRobust;
   oc.selection = ObserverConfig::Selection::kPush;
+  oc.stance_check = true;
   Observer observer(robot, plant.layout(), oc);
   const Eigen::Matrix3d R0 = plant.trueState().X_WB.linear();
   SensorFrame s;
@@ -71,6 +72,7 @@ TEST(Stance, StandingStillIsNeverStanceLost) {
   Plant plant(robot, pc);
   ObserverConfig oc;
   oc.rate = pc.rate;
+  oc.stance_check = true;
   Observer observer(robot, plant.layout(), oc);
   SensorFrame s;
   int lost = 0;

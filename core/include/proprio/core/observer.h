@@ -129,7 +129,8 @@ struct ObserverConfig {
   /// weight minus the estimated contact's vertical force. Otherwise the estimate is
   /// EstimateStatus::kStanceLost (no link, not detected), for at least stance_hold seconds after
   /// the last violation, and the leg odometry re-anchors the soles afterwards.
-  bool stance_check = true;
+  /// Off here (synthetic streams need not stand); on in every scenario run (docs/scenario.md).
+  bool stance_check = false;
   double stance_edge = 0.05;
   double stance_tilt_rate = 0.5;        ///< rad/s
   double stance_load_tolerance = 0.25;  ///< fraction of the weight
