@@ -72,6 +72,8 @@ const char* toString(EstimateStatus status) {
       return "gap";
     case EstimateStatus::kSaturated:
       return "saturated";
+    case EstimateStatus::kStanceLost:
+      return "stance_lost";
   }
   return "unknown";
 }

@@ -19,6 +19,9 @@ enum class EstimateStatus {
   kBadTimestamp,  ///< a repeated or backwards time stamp: the sample was dropped, estimate held
   kGap,           ///< samples missing before this one (bridged, or the filters restarted)
   kSaturated,     ///< a channel at its range: isolation does not use it
+  /// The robot no longer stands on still soles (ObserverConfig::stance_check): the leg odometry
+  /// and the contact model do not hold, so no contact is reported (no link, not detected).
+  kStanceLost,
 };
 const char* toString(EstimateStatus status);
 
