@@ -16,7 +16,7 @@ namespace proprio::mc {
 /// Options every solver understands, plus solver-specific ones by name.
 struct SolverOptions {
   int max_iterations = 50;
-  double tolerance = 1e-8;      ///< on the objective's relative decrease / optimality
+  double tolerance = 1e-8;  ///< on the objective's relative decrease / optimality
   /// Wall-clock budget per solve, ms; <= 0 means none (the default: a budget that is reached makes
   /// results depend on the machine; max_iterations bounds the cost instead).
   double time_budget_ms = 0.0;
