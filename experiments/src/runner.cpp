@@ -525,7 +525,12 @@ class Session {
     d.kind = kind;
     d.title = robot_.name + ": " + fs::path(source).filename().string();
     const Variant& first = *variants_.front();
-    for (size_t k = 0; k < first.estimates.size(); ++k) {
+    // A sample whose time stamp does not increase (repeated or backwards in a log: the observer
+    // dropped it and held its estimate) is not a frame of the page.
+    std::vector<size_t> keep;
+    for (size_t k = 0; k < first.estimates.size(); ++k)
+      if (keep.empty() || first.estimates[k].t > first.estimates[keep.back()].t) keep.push_back(k);
+    for (const size_t k : keep) {
       d.t.push_back(first.estimates[k].t);
       d.q.push_back(q_[k]);
       d.X_WB.push_back(truth_.empty() ? first.X_WB[k] : truth_[k].X_WB);
@@ -535,7 +540,7 @@ class Session {
       ViewTrack track;
       track.name = variants_[i]->name.empty() ? "observer" : variants_[i]->name;
       track.threshold = result->variants[i].threshold;
-      for (const Estimate& e : variants_[i]->estimates) track.samples.push_back(viewSample(e));
+      for (const size_t k : keep) track.samples.push_back(viewSample(variants_[i]->estimates[k]));
       d.tracks.push_back(std::move(track));
     }
     if (multi_) {
@@ -543,7 +548,7 @@ class Session {
       track.name = "multi (" + multi_->solver + ")";
       track.colour = "#d62728";
       track.threshold = variants_.front()->observer->threshold();
-      for (const mc::MultiEstimate& m : multi_->estimates) track.samples.push_back(viewSample(m));
+      for (const size_t k : keep) track.samples.push_back(viewSample(multi_->estimates[k]));
       d.tracks.push_back(std::move(track));
     }
     result->view_file = (dir() / "view.html").string();

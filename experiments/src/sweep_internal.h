@@ -10,10 +10,16 @@
 #include <string>
 #include <vector>
 
+#include "proprio/core/observer.h"
 #include "proprio/core/robot_model.h"
 #include "proprio/experiments/sweep.h"
 
 namespace proprio::detail {
+
+/// The observer configuration of a sweep estimator: its observer keys, with the stance check off
+/// when the robot is held (static mode).
+ObserverConfig sweepObserverConfig(const SweepEstimatorSpec& spec,
+                                   const SweepEstimatorContext& ctx);
 
 /// The columns of results.csv (docs/sweep.md).
 extern const char* const kSweepResultsHeader;

@@ -16,7 +16,7 @@ class MultiEstimator : public SweepEstimator {
  public:
   MultiEstimator(const SweepEstimatorSpec& spec, const SweepEstimatorContext& ctx,
                  const mc::MultiContactConfig& config)
-      : observer_(*ctx.model, *ctx.layout, toObserverConfig(spec.observer, ctx.rate)),
+      : observer_(*ctx.model, *ctx.layout, detail::sweepObserverConfig(spec, ctx)),
         estimator_(observer_, config, solvers::makeSolver(spec.solver)) {}
 
   void reset() override {

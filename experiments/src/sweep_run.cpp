@@ -26,6 +26,13 @@
 
 namespace proprio {
 
+ObserverConfig detail::sweepObserverConfig(const SweepEstimatorSpec& spec,
+                                           const SweepEstimatorContext& ctx) {
+  ObserverConfig c = toObserverConfig(spec.observer, ctx.rate);
+  if (ctx.held) c.stance_check = false;
+  return c;
+}
+
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
@@ -71,7 +78,7 @@ std::map<std::string, SweepEstimatorFactory>& registry();
 class SingleEstimator : public SweepEstimator {
  public:
   SingleEstimator(const SweepEstimatorSpec& spec, const SweepEstimatorContext& ctx)
-      : observer_(*ctx.model, *ctx.layout, toObserverConfig(spec.observer, ctx.rate)) {}
+      : observer_(*ctx.model, *ctx.layout, detail::sweepObserverConfig(spec, ctx)) {}
   void reset() override { observer_.reset(); }
   void update(const SensorFrame& frame, SweepOutput* out) override {
     const Estimate& e = observer_.update(frame);
@@ -394,6 +401,7 @@ class Worker {
     ctx.model = &w_.observer_model;
     ctx.layout = &w_.layout;
     ctx.rate = sw_.rate;
+    ctx.held = sw_.mode == Sweep::Mode::kStatic;
     for (const auto& spec : specs) estimators_.push_back(makeSweepEstimator(spec, ctx));
     outputs_.resize(specs.size());
     for (auto& o : outputs_) o.contacts.reserve(16);

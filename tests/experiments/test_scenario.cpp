@@ -323,9 +323,9 @@ TEST(Scenario, EstimatorsAndMultiContactDefaults) {
   EXPECT_EQ(c.max_contacts, defaults.max_contacts);
   EXPECT_EQ(c.friction_cone, defaults.friction_cone);
   EXPECT_DOUBLE_EQ(c.solver.time_budget_ms, defaults.solver.time_budget_ms);
-  // No direction given: the first variant's observer selection decides; kGood sets none, and the
-  // observer's default selection is pull.
-  EXPECT_EQ(c.direction, mc::MultiContactConfig::Direction::kPull);
+  // No direction given: the first variant's observer selection decides; kGood sets none, and a
+  // scenario's default selection is push (the new-user defaults, docs/scenario.md).
+  EXPECT_EQ(c.direction, mc::MultiContactConfig::Direction::kPush);
   int line = 0;
   Scenario push = parse(withTail("multicontact: {solver: ipopt}\n", &line));
   push.variants[0].observer.selection = "push";

@@ -113,6 +113,9 @@ struct SweepEstimatorContext {
   const RobotModel* model = nullptr;  ///< the observer's model (with the sweep's model error)
   const SensorLayout* layout = nullptr;
   double rate = 200.0;  ///< Hz
+  /// Static mode: the robot is held at its posture, it does not stand on its own, so the
+  /// observer's stance check (ObserverConfig::stance_check) is off.
+  bool held = false;
 };
 
 /// The plug-in point of the sweep: any estimator that reads SensorFrames and returns contacts.
