@@ -20,28 +20,8 @@
 #include "proprio/core/urdf_loader.h"
 #include "proprio/multicontact/estimator.h"
 #include "proprio/solvers/registry.h"
+#include "support/count_allocations.h"
 #include "support/test_support.h"
-
-// GCC pairs the replaced operator new (malloc) with free() at inlined call sites and warns; the
-// pairing is correct here.
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-
-// Counting global allocation functions: allocations are counted while g_count_allocations is set.
-namespace {
-std::atomic<bool> g_count_allocations{false};
-std::atomic<long> g_allocations{0};
-}  // namespace
-
-void* operator new(std::size_t size) {
-  if (g_count_allocations) ++g_allocations;
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t size) { return operator new(size); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
 
 namespace proprio {
 namespace {
