@@ -13,6 +13,7 @@
 #include <memory>
 #include <new>
 #include <random>
+#include <string>
 
 #include "proprio/core/multibody.h"
 #include "proprio/core/observer.h"
@@ -267,7 +268,11 @@ INSTANTIATE_TEST_SUITE_P(
                       Case{"head_link", {1, 0, 0}, {1, 0, 0.3}, true},
                       Case{"head_link", {0, 1, 0}, {0, 1, 0.5}, false},
                       Case{"r_thigh_link", {1, 0, 0}, {1, 0, -0.5}, true},
-                      Case{"torso_link", {1, 0, 0}, {1, 0, 0.5}, true}));
+                      Case{"torso_link", {1, 0, 0}, {1, 0, 0.5}, true}),
+    [](const ::testing::TestParamInfo<Case>& i) {
+      return std::string(i.param.link) + (i.param.push ? "_push_" : "_pull_") +
+             std::to_string(i.index);
+    });
 
 TEST(Observer, VelocityTermsMatchSimbody) {
   for (const bool jvrc : {false, true}) {

@@ -91,6 +91,11 @@ struct SimCase {
   double side = 10.0;  // N, tangential (joint torque) part of the force
 };
 
+/// "r_elbow_link_push_0": the link, push or pull, and the case's index (a link appears twice).
+std::string caseName(const ::testing::TestParamInfo<SimCase>& i) {
+  return std::string(i.param.link) + (i.param.push ? "_push_" : "_pull_") + std::to_string(i.index);
+}
+
 void expectStaticContact(const RobotModel& robot, const SimCase& c, const std::string& name) {
   PlantConfig pc;
   pc.noise = NoiseConfig::none();
@@ -135,7 +140,8 @@ INSTANTIATE_TEST_SUITE_P(
                       SimCase{"head_link", {1, 0, 0}, {1, 0, 0.3}, true},
                       SimCase{"head_link", {0, 1, 0}, {0, 1, 0.5}, false},
                       SimCase{"r_thigh_link", {1, 0, 0}, {1, 0, -0.5}, true},
-                      SimCase{"r_thigh_link", {0, -1, 0}, {0, -1, -0.5}, false}));
+                      SimCase{"r_thigh_link", {0, -1, 0}, {0, -1, -0.5}, false}),
+    caseName);
 
 class JvrcContact : public ::testing::TestWithParam<SimCase> {};
 
@@ -149,7 +155,8 @@ INSTANTIATE_TEST_SUITE_P(Links, JvrcContact,
                                            SimCase{"NECK_P_S", {1, 0, 0}, {1, 0, 0.3}, true},
                                            SimCase{"R_HIP_Y_S", {1, 0, 0}, {1, 0, 0.0}, false},
                                            SimCase{
-                                               "R_SHOULDER_Y_S", {0, -1, 0}, {0, -1, -0.5}, true}));
+                                               "R_SHOULDER_Y_S", {0, -1, 0}, {0, -1, -0.5}, true}),
+                         caseName);
 
 // Realistic sensor noise and compliant feet, no contact, default configuration: nothing detected
 // in 10 s, with either residual.
