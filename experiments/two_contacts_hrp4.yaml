@@ -67,10 +67,11 @@ observer:
   joint_threshold: 0.8   # N m, above friction, noise and the torque bias (0.2 N m std)
   tare: 1.0              # s standing still before the first push: calibrates the model's offset
   # The residual's delay is 2 zeta / omega_c + T / 2: 4.7 samples at the default 15 Hz, 2.6 at
-  # 30 Hz, so the multi-contact count follows the arrivals and departures within about 3 samples
-  # (measured +1, -2, +4, -2; +5, 0, +5, +5 at 15 Hz). The price: near each crossing the count
-  # flickers for up to 0.1 s (18 count changes for 4 true ones; 8 at 15 Hz); the single
-  # observer's false alarms are 1.1 % (1.5 % at 15 Hz).
+  # 30 Hz, so the multi-contact count follows the arrivals and departures within 3 samples
+  # (measured +2, -2, +3, -1 with multicontact.torque_gain_error and the debounce of new
+  # contacts; +5, 0, +5, +5 at 15 Hz before them). The price: near two of the crossings the count
+  # flickers once for 2-4 samples (8 count changes for 4 true ones, none more than 5 samples from
+  # a crossing); the single observer's false alarms are 1.1 % (1.5 % at 15 Hz).
   filter_cutoff: 30
 
 multicontact:
@@ -80,3 +81,6 @@ multicontact:
   # Noise and model error: a stronger force regularization keeps the near-degenerate directions
   # of the stacked problem from fitting the noise.
   regularization: 1.0e-3
+  # The drives' 5 % gain error (sensors.noise: realistic), two standard deviations: the torque it
+  # leaves on the joints that carry the pushes (legs, chest) is no evidence of a contact.
+  torque_gain_error: 0.1

@@ -73,6 +73,7 @@ struct Observer::Impl {
   // while the filters settle, samples seen so far, their sum, and the offset subtracted.
   int tare_samples = 0, tare_skip = 0, tare_count = 0;
   Eigen::VectorXd tare_sum, offset;
+  Eigen::VectorXd tare_tau_sum, tare_tau;  // the motor torques over the same window, their mean
   Eigen::Vector3d prev_omega = Eigen::Vector3d::Zero();
   std::vector<AppliedWrench> wrenches;
   Eigen::Matrix<double, 6, Eigen::Dynamic> J;
@@ -350,6 +351,7 @@ Observer::Impl::Impl(const RobotModel& model, const SensorLayout& layout,
   q = dq = ddq = tau = prev_dq = Eigen::VectorXd::Zero(dof);
   nu_dot = raw_residual = residual = Eigen::VectorXd::Zero(nv);
   tare_sum = offset = Eigen::VectorXd::Zero(nv);
+  tare_tau_sum = tare_tau = Eigen::VectorXd::Zero(dof);
   tare_samples = static_cast<int>(std::lround(cfg.tare_time * cfg.rate));
   tare_skip = tare_samples / 2;
   wrenches.resize(ns);
@@ -525,8 +527,14 @@ void Observer::Impl::computeResidual() {
 
   dyn.residual(nu_dot, tau, wrenches, &raw_residual);
   if (tare_count < tare_samples) {
-    if (tare_count >= tare_skip) tare_sum += raw_residual;
-    if (++tare_count == tare_samples) offset = tare_sum / double(tare_samples - tare_skip);
+    if (tare_count >= tare_skip) {
+      tare_sum += raw_residual;
+      tare_tau_sum += tau;
+    }
+    if (++tare_count == tare_samples) {
+      offset = tare_sum / double(tare_samples - tare_skip);
+      tare_tau = tare_tau_sum / double(tare_samples - tare_skip);
+    }
   }
   raw_residual -= offset;
   if (cfg.residual == ObserverConfig::Residual::kAcceleration) {
@@ -997,6 +1005,8 @@ void Observer::reset() {
   m.tare_count = 0;
   m.tare_sum.setZero();
   m.offset.setZero();
+  m.tare_tau_sum.setZero();
+  m.tare_tau.setZero();
   m.last_quat = Eigen::Vector4d(0, 0, 0, 1);
   m.p_WB.setZero();
   m.stance_lost_samples = 0;
@@ -1036,5 +1046,7 @@ const MeshQuery& Observer::meshQuery(int body) const { return impl_->mesh[body];
 const MeshQuery& Observer::hullQuery(int body) const { return impl_->hull[body]; }
 const std::vector<int>& Observer::subtree(int body) const { return impl_->subtree[body]; }
 bool Observer::calibrating() const { return impl_->tare_count < impl_->tare_samples; }
+const Eigen::VectorXd& Observer::jointTorques() const { return impl_->tau; }
+const Eigen::VectorXd& Observer::tareTorques() const { return impl_->tare_tau; }
 
 }  // namespace proprio

@@ -84,6 +84,8 @@ void BM_MultiContactUpdate(benchmark::State& state, const std::string& solver, i
   proprio::Observer observer(s.robot, s.layout, oc);
   proprio::mc::MultiContactConfig mc;
   mc.regularization = 1e-3;  // noise (tests/multicontact/test_estimator_sim.cpp)
+  // The drives' gain error as the sensors declare it (two standard deviations).
+  mc.torque_gain_error = 2.0 * proprio::NoiseConfig::realistic().figures().torque_gain_error;
   proprio::mc::MultiContactEstimator est(observer, mc, proprio::solvers::makeSolver(solver));
   const size_t first = s.frames.size() * 2 / 3;  // steady from 2 s
   for (size_t i = 0; i < first; ++i) est.update(observer.update(s.frames[i]));

@@ -238,9 +238,10 @@ class Parser {
   void parseMultiContact(const YAML::Node& n) {
     const std::string path = "multicontact";
     const std::vector<std::string> solvers = solvers::registeredSolvers();
-    std::vector<std::string> known{"solver",        "max_contacts",   "friction_cone",  "mu",
-                                   "direction",     "regularization", "max_iterations", "tolerance",
-                                   "time_budget_ms"};
+    std::vector<std::string> known{
+        "solver",         "max_contacts",     "friction_cone",  "mu",
+        "direction",      "regularization",   "max_iterations", "tolerance",
+        "time_budget_ms", "torque_gain_error"};
     known.insert(known.end(), solvers.begin(), solvers.end());
     checkKeys(n, path, known);
     ScenarioMultiContact& m = sc_->multicontact;
@@ -268,6 +269,13 @@ class Parser {
       m.direction = choice(n["direction"], path + ".direction", {"push", "pull", "either"});
     if (n["regularization"])
       m.regularization = nonNegative(n["regularization"], path + ".regularization", "");
+    if (n["torque_gain_error"]) {
+      m.torque_gain_error = nonNegative(n["torque_gain_error"], path + ".torque_gain_error",
+                                        " (a fraction of the torque)");
+      if (*m.torque_gain_error >= 1.0)
+        fail(path + ".torque_gain_error",
+             "expected a fraction in [0, 1), got " + describe(n["torque_gain_error"]));
+    }
     if (n["max_iterations"]) m.max_iterations = count("max_iterations", 1, 100000);
     if (n["tolerance"]) m.tolerance = positive(n["tolerance"], path + ".tolerance", "");
     if (n["time_budget_ms"])
@@ -798,6 +806,7 @@ mc::MultiContactConfig toMultiContactConfig(const Scenario& sc) {
   if (m.friction_cone) c.friction_cone = *m.friction_cone;
   if (m.mu) c.mu = *m.mu;
   if (m.regularization) c.regularization = *m.regularization;
+  if (m.torque_gain_error) c.torque_gain_error = *m.torque_gain_error;
   if (m.max_iterations) c.solver.max_iterations = *m.max_iterations;
   if (m.tolerance) c.solver.tolerance = *m.tolerance;
   if (m.time_budget_ms) c.solver.time_budget_ms = *m.time_budget_ms;

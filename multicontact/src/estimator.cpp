@@ -68,6 +68,9 @@ struct Track {
   Eigen::Vector3d n_B = Eigen::Vector3d::UnitZ();  // outward normal there, body frame
   Eigen::Vector3d f_W = Eigen::Vector3d::Zero();
   bool solved = false;  // from a solver's solution (else a fallback guess: not a warm start)
+  // Consecutive samples it was solved above the detection threshold, this one included. A new
+  // contact is reported (and gets an id) from its ObserverConfig::debounce-th sample on.
+  int age = 0;
 };
 
 // What the estimator knows about problem slot k beyond the problem's own data.
@@ -79,6 +82,7 @@ struct SlotInfo {
   bool shared = false;
   // New on a leaf below the contact with this id (kept beside it): its id when that one is gone.
   int heir_of = -1;
+  int age = 0;  // its track's (Track::age), 0 when new this sample
   // The guess (the fallback when the solver fails), in W.
   Eigen::Vector3d p_W = Eigen::Vector3d::Zero();
   Eigen::Vector3d n_W = Eigen::Vector3d::UnitZ();
@@ -99,7 +103,10 @@ struct MultiContactEstimator::Impl {
   DistributionProblem prob;
   int setup_contacts = -1;  // the shape the solver was last set up for
 
-  Eigen::VectorXd weights, thresholds;
+  // Row weights (from the observer's thresholds), the joint thresholds of this sample (the
+  // observer's grown by the gain error's share, MultiContactConfig::torque_gain_error) and the
+  // observer's own.
+  Eigen::VectorXd weights, thresholds, base_thresholds;
   std::vector<Eigen::VectorXd> x_by_k;  // the unknowns for K contacts, size 5 K (no resizing)
   std::vector<SlotInfo> info;
   std::vector<Track> tracks, previous;
@@ -114,6 +121,7 @@ struct MultiContactEstimator::Impl {
   std::vector<int> leaf_bodies;
   std::vector<LineCrossing> crossings;
   std::vector<int> ranks;
+  std::vector<int> group;  // report(): the first slot of each slot's non-identifiable group
 
   // Scratch.
   Eigen::MatrixXd Bw;  // nv x 6 max: W J_k^T per contact
@@ -123,12 +131,19 @@ struct MultiContactEstimator::Impl {
   Eigen::VectorXd target, weighted, r;  // nv, nv, nv + 3 max
   Eigen::Matrix<double, 6, Eigen::Dynamic> J;
 
-  std::vector<ContactSlot> kept_slots;
+  // The slots, their information and unknowns, kept aside (preallocated: saving and loading
+  // do not allocate).
+  struct Saved {
+    std::vector<ContactSlot> slots;
+    std::vector<SlotInfo> info;
+    Eigen::VectorXd x;
+    int contacts = 0;
+    bool solved = false;
+    double leftover = 0.0;
+  };
+  Saved kept;              // before a growth (snapshot(), restore())
+  Saved trial;             // the best removal so far (dropDependent())
   ContactSlot moved_slot;  // moveUp()'s copy of the slot it moves
-  std::vector<SlotInfo> kept_info;
-  Eigen::VectorXd kept_x;
-  int kept_contacts = 0;
-  bool kept_solved = false;
 
   MultiEstimate out;
 
@@ -139,6 +154,8 @@ struct MultiContactEstimator::Impl {
 
   // Adds a slot on `body` (kinematics from the observer). Returns its index or -1 when full.
   int addSlot(int body, int id);
+  // The joint thresholds of this sample (MultiContactConfig::torque_gain_error).
+  void setSampleThresholds();
   void setBody(int k, int body);
   void removeSlot(int k);
   void encodeGuess(int k);
@@ -176,6 +193,11 @@ struct MultiContactEstimator::Impl {
   /// Slots o and k are both not identifiable and on one chain (one body, or ancestor and
   /// descendant): one group, reported once with its summed wrench.
   bool inGroup(int o, int k) const;
+  int parentBody(int body) const;  // -1 for the root
+  // The body a group of non-identifiable slots (group[] labels, first its first slot) is
+  // reported on: a chain's deepest body, moved up to the first whose joint carries excess torque
+  // (not above the chain's shallowest); the deepest common ancestor of a group that is no chain.
+  int groupBody(int first) const;
   // Moves the contact strictly below `body` (the first one) onto `body`, its guess from the
   // leftover plus its own wrench. False (nothing changed) when there is none or no guess.
   bool moveUp(int body);
@@ -185,6 +207,16 @@ struct MultiContactEstimator::Impl {
   // returns whether the kept solution was the solver's.
   void snapshot(bool solved);
   bool restore();
+  void save(Saved* to, bool solved);
+  bool load(const Saved& from);
+  // Parsimony: two contacts on one chain (a body and its ancestors, or one body) whose columns
+  // the data cannot tell apart (ranks below 5) are one contact when one of them alone explains
+  // the residual as the growth judges a contact: the better of the two is kept, with the pair's
+  // wrench as its guess (a new one takes the other's id). Repeated while such a pair is left.
+  // Returns whether some contact was dropped.
+  bool dropDependent(bool* solved);
+  // A slot on one chain with slot k, both of rank below 5, or -1 (after contactRanks()).
+  int dependentPartner(int k) const;
 };
 
 MultiContactEstimator::Impl::Impl(const Observer& o, const MultiContactConfig& c,
@@ -209,13 +241,15 @@ MultiContactEstimator::Impl::Impl(const Observer& o, const MultiContactConfig& c
     fail("expected rank_tolerance in (0, 1), got " + std::to_string(cfg.rank_tolerance));
   if (!(cfg.base_moment_arm > 0.0 && std::isfinite(cfg.base_moment_arm)))
     fail("expected base_moment_arm > 0 m, got " + std::to_string(cfg.base_moment_arm));
+  if (!(cfg.torque_gain_error >= 0.0 && cfg.torque_gain_error < 1.0))
+    fail("expected torque_gain_error in [0, 1), got " + std::to_string(cfg.torque_gain_error));
   if (cfg.surface_rounds < 1)
     fail("expected surface_rounds >= 1, got " + std::to_string(cfg.surface_rounds));
   if (!robot.floating_base) fail("expected a floating-base robot");
 
   const int dof = robot.dof();
   const int max = cfg.max_contacts;
-  thresholds = obs.jointThresholds();
+  base_thresholds = thresholds = obs.jointThresholds();
   weights = Eigen::VectorXd::Zero(nv);
   const double f_thr = std::max(threshold, 1e-9);
   weights.head<3>().setConstant(1.0 / (f_thr * cfg.base_moment_arm));
@@ -241,6 +275,7 @@ MultiContactEstimator::Impl::Impl(const Observer& o, const MultiContactConfig& c
   leaf_bodies.resize(max);
   crossings.reserve(kMaxCrossings);
   ranks.resize(max);
+  group.resize(max);
   Bw = Eigen::MatrixXd::Zero(nv, 6 * max);
   N.resize(6 * max, 6 * max);
   rhs.resize(6 * max);
@@ -249,11 +284,13 @@ MultiContactEstimator::Impl::Impl(const Observer& o, const MultiContactConfig& c
   r = Eigen::VectorXd::Zero(nv + 3 * max);
   J = Eigen::Matrix<double, 6, Eigen::Dynamic>::Zero(6, nv);
   out.contacts.reserve(max);
-  kept_slots.resize(max);
-  for (ContactSlot& slot : kept_slots) slot.J_WL.setZero(6, nv);
+  for (Saved* saved : {&kept, &trial}) {
+    saved->slots.resize(max);
+    for (ContactSlot& slot : saved->slots) slot.J_WL.setZero(6, nv);
+    saved->info.resize(max);
+    saved->x = Eigen::VectorXd::Zero(kVariablesPerContact * max);
+  }
   moved_slot.J_WL.setZero(6, nv);
-  kept_info.resize(max);
-  kept_x = Eigen::VectorXd::Zero(kVariablesPerContact * max);
 
   // Let the solver see (and refuse) its options now rather than on the first contact.
   prob.setNumContacts(1);
@@ -261,6 +298,14 @@ MultiContactEstimator::Impl::Impl(const Observer& o, const MultiContactConfig& c
   solver->setup(prob, cfg.solver);
   setup_contacts = 1;
   prob.setNumContacts(0);
+}
+
+void MultiContactEstimator::Impl::setSampleThresholds() {
+  if (cfg.torque_gain_error == 0.0) return;
+  const Eigen::VectorXd& tau = obs.jointTorques();
+  const Eigen::VectorXd& tau_tare = obs.tareTorques();
+  for (int i = 0; i < robot.dof(); ++i)
+    thresholds[i] = base_thresholds[i] + cfg.torque_gain_error * std::abs(tau[i] - tau_tare[i]);
 }
 
 void MultiContactEstimator::Impl::setBody(int k, int body) {
@@ -446,24 +491,91 @@ bool MultiContactEstimator::Impl::solve() {
   return ok;
 }
 
-void MultiContactEstimator::Impl::snapshot(bool solved) {
-  kept_contacts = prob.numContacts();
-  kept_solved = solved;
-  for (int k = 0; k < kept_contacts; ++k) {
-    kept_slots[k] = prob.contact(k);
-    kept_info[k] = info[k];
+void MultiContactEstimator::Impl::save(Saved* to, bool solved) {
+  to->contacts = prob.numContacts();
+  to->solved = solved;
+  for (int k = 0; k < to->contacts; ++k) {
+    to->slots[k] = prob.contact(k);
+    to->info[k] = info[k];
   }
-  kept_x.head(kVariablesPerContact * kept_contacts) = x();
+  to->x.head(kVariablesPerContact * to->contacts) = x();
 }
 
-bool MultiContactEstimator::Impl::restore() {
-  prob.setNumContacts(kept_contacts);
-  for (int k = 0; k < kept_contacts; ++k) {
-    prob.contact(k) = kept_slots[k];
-    info[k] = kept_info[k];
+bool MultiContactEstimator::Impl::load(const Saved& from) {
+  prob.setNumContacts(from.contacts);
+  for (int k = 0; k < from.contacts; ++k) {
+    prob.contact(k) = from.slots[k];
+    info[k] = from.info[k];
   }
-  x() = kept_x.head(kVariablesPerContact * kept_contacts);
-  return kept_solved;
+  x() = from.x.head(kVariablesPerContact * from.contacts);
+  return from.solved;
+}
+
+void MultiContactEstimator::Impl::snapshot(bool solved) { save(&kept, solved); }
+bool MultiContactEstimator::Impl::restore() { return load(kept); }
+
+int MultiContactEstimator::Impl::dependentPartner(int k) const {
+  if (ranks[k] >= kVariablesPerContact) return -1;
+  const int a = prob.contact(k).body;
+  for (int o = 0; o < prob.numContacts(); ++o) {
+    if (o == k || ranks[o] >= kVariablesPerContact) continue;
+    const int b = prob.contact(o).body;
+    if (isAncestor(a, b) || isAncestor(b, a)) return o;
+  }
+  return -1;
+}
+
+bool MultiContactEstimator::Impl::dropDependent(bool* solved) {
+  bool dropped = false;
+  for (int pass = 0; pass + 1 < cfg.max_contacts && prob.numContacts() > 1; ++pass) {
+    prob.contactRanks(x().data(), cfg.rank_tolerance, ranks.data());
+    int a = -1, b = -1;
+    for (int k = 0; k < prob.numContacts() && b < 0; ++k)
+      if ((b = dependentPartner(k)) >= 0) a = k;
+    if (a < 0) break;
+    const double full = leftover();
+    save(&kept, *solved);
+    trial.contacts = -1;
+    // Either one takes the pair's wrench (its guess from the wrench that best explains what the
+    // other contacts leave, on its body); the better of the two is kept when it passes.
+    for (int drop : {a, b}) {
+      if (drop == b) load(kept);
+      const int keep = drop == a ? b : a;
+      leftover();  // into target
+      for (int k : {a, b}) {
+        const ContactSlot& slot = prob.contact(k);
+        const Eigen::Vector3d p = prob.point(x(), k), f = prob.force(x(), k);
+        Eigen::Matrix<double, 6, 1> w;
+        w << (p - slot.p_WLo).cross(f), f;
+        target.noalias() += slot.J_WL.transpose() * w;
+      }
+      if (!guessFromWrench(keep, fitWrench(prob.contact(keep).body))) continue;
+      // A new contact inherits the id of the one it replaces (report() gives it when free).
+      if (info[keep].id < 0 && info[keep].heir_of < 0) info[keep].heir_of = info[drop].id;
+      removeSlot(drop);
+      if (!solve()) continue;
+      bool weak = false;
+      for (int k = 0; k < prob.numContacts(); ++k)
+        weak = weak || !(prob.force(x(), k).norm() >= threshold);
+      if (weak) continue;
+      const double reduced = leftover();
+      // The pair explains the residual no better than one contact: by the growth's own test (a
+      // contact stays when it explains at least half of what the others leave), the second
+      // contact would not have been added.
+      if (exceeds(target) && full < 0.5 * reduced) continue;
+      if (trial.contacts < 0 || reduced < trial.leftover) {
+        save(&trial, true);
+        trial.leftover = reduced;
+      }
+    }
+    if (trial.contacts < 0) {
+      load(kept);
+      break;
+    }
+    *solved = load(trial);
+    dropped = true;
+  }
+  return dropped;
 }
 
 double MultiContactEstimator::Impl::leftover() {
@@ -594,6 +706,46 @@ bool MultiContactEstimator::Impl::inGroup(int o, int k) const {
   return isAncestor(a, b) || isAncestor(b, a);
 }
 
+int MultiContactEstimator::Impl::parentBody(int body) const {
+  const int j = robot.bodies[body].parent_joint;
+  return j < 0 ? -1 : robot.joints[j].parent_body;
+}
+
+int MultiContactEstimator::Impl::groupBody(int first) const {
+  const int K = prob.numContacts();
+  // The deepest and the shallowest slot body of a chain; a group that is no chain (siblings under
+  // one ancestor) goes on the deepest body that is an ancestor of (or is) every slot's.
+  int deepest = prob.contact(first).body, shallowest = deepest;
+  bool chain = true;
+  for (int o = first + 1; o < K; ++o) {
+    if (group[o] != first) continue;
+    const int b = prob.contact(o).body;
+    if (isAncestor(deepest, b)) {
+      deepest = b;
+    } else if (!isAncestor(b, deepest)) {
+      chain = false;
+    }
+    if (isAncestor(b, shallowest)) shallowest = b;
+  }
+  if (!chain) {
+    int b = prob.contact(first).body;
+    for (; b > 0; b = parentBody(b)) {
+      bool all = true;
+      for (int o = first; o < K && all; ++o)
+        all = group[o] != first || isAncestor(b, prob.contact(o).body);
+      if (all) break;
+    }
+    return std::max(b, 0);
+  }
+  // Up the chain to the first body whose joint carries excess torque: the joints below it show
+  // none, so the group's wrench acts at or above it (a slot moved onto a successor by a surface
+  // query takes no wrench there).
+  int b = deepest;
+  while (b != shallowest && b > 0 && !(branch.ratio(robot.bodies[b].parent_joint) > 1.0))
+    b = parentBody(b);
+  return b;
+}
+
 void MultiContactEstimator::Impl::report(bool solved) {
   const int K = prob.numContacts();
   out.leftover_norm = leftover();
@@ -607,8 +759,12 @@ void MultiContactEstimator::Impl::report(bool solved) {
   }
   prob.contactRanks(x().data(), cfg.rank_tolerance, ranks.data());
 
-  // Ids: a persisting contact keeps its own; a new one takes the id of a contact that ended on
-  // the previous sample on the same body near the same point, else a fresh id.
+  // Ids: a persisting contact keeps its own; a new one takes the id of the contact it replaces
+  // (heir_of) or of a contact that ended on the previous sample on the same body near the same
+  // point (both reported at once: they continue a reported contact), else, once it has been
+  // solved above the threshold on `debounce` consecutive samples (ObserverConfig::debounce, as the
+  // observer's own detection), a fresh id. Until then it is carried (a warm start), unreported.
+  const int debounce = obs.config().debounce;
   for (int k = 0; k < K; ++k) {
     if (info[k].id >= 0 || info[k].heir_of < 0) continue;
     bool taken = false;
@@ -622,10 +778,27 @@ void MultiContactEstimator::Impl::report(bool solved) {
       const Track& t = previous[i];
       bool taken = false;
       for (int o = 0; o < K; ++o) taken = taken || info[o].id == t.id;
-      if (taken || t.body != prob.contact(k).body) continue;
+      if (t.id < 0 || taken || t.body != prob.contact(k).body) continue;
       if ((obs.bodyPose(t.body) * t.p_B - p_W).norm() < kRematchDistance) info[k].id = t.id;
     }
-    if (info[k].id < 0) info[k].id = next_id++;
+    if (info[k].id < 0 && info[k].age + 1 >= debounce) info[k].id = next_id++;
+  }
+
+  // Groups of non-identifiable slots: the transitive closure of inGroup() (union-find), each
+  // labelled by its first slot.
+  for (int k = 0; k < K; ++k) group[k] = k;
+  for (int k = 0; k < K; ++k)
+    for (int o = k + 1; o < K; ++o) {
+      if (!inGroup(o, k)) continue;
+      int a = k, b = o;
+      while (group[a] != a) a = group[a];
+      while (group[b] != b) b = group[b];
+      group[std::max(a, b)] = std::min(a, b);
+    }
+  for (int k = 0; k < K; ++k) {
+    int root = k;
+    while (group[root] != root) root = group[root];
+    group[k] = root;
   }
 
   bool all_identifiable = true;
@@ -641,23 +814,21 @@ void MultiContactEstimator::Impl::report(bool solved) {
     t.n_B = slot.R_WL.transpose() * slot.R_WChart.col(2);
     t.f_W = f_W;
     t.solved = solved;
+    t.age = info[k].age + 1;
 
     const bool identifiable = !notIdentifiable(k);
-    all_identifiable = all_identifiable && identifiable;
-    // Non-identifiable slots on one chain (one body, or a body and its ancestors: their columns
-    // depend on each other, the split between them is arbitrary) are reported once, on the
-    // group's deepest body, with the group's summed wrench.
+    // A group of non-identifiable slots is reported once, with its first slot, under the id of
+    // its first member that has one; a contact (or group) without an id is not reported yet.
+    int id = info[k].id;
     if (!identifiable) {
-      bool elsewhere = false;  // the group is reported with another of its slots
-      for (int o = 0; o < K && !elsewhere; ++o) {
-        if (o == k || !inGroup(o, k)) continue;
-        const int b = prob.contact(o).body;
-        elsewhere = b == slot.body ? o < k : isAncestor(slot.body, b);
-      }
-      if (elsewhere) continue;
+      if (group[k] != k) continue;
+      for (int o = k; o < K && id < 0; ++o)
+        if (group[o] == k) id = info[o].id;
     }
+    if (id < 0) continue;
+    all_identifiable = all_identifiable && identifiable;
     ContactEstimate c;
-    c.id = info[k].id;
+    c.id = id;
     c.body = slot.body;
     c.identifiable = identifiable;
     if (identifiable) {
@@ -667,20 +838,17 @@ void MultiContactEstimator::Impl::report(bool solved) {
       c.n_W = (p_W - slot.p_WLo).cross(f_W);
       c.point_on_mesh = f_W.norm() > 0.0 && onMesh(slot.body, p_W, f_W.normalized());
     } else {
-      // The summed wrench of the body's non-identifiable contacts, as the residual determines it:
-      // what the other contacts leave, fitted with one wrench at the body origin.
-      target = prob.tauDelta();
-      for (int o = 0; o < K; ++o) {
-        if (o == k || inGroup(o, k)) continue;
+      c.body = groupBody(k);
+      const Eigen::Vector3d o_W = obs.bodyPose(c.body).translation();
+      // The group's summed wrench about the body origin: the split between its slots is
+      // arbitrary, their sum is what the residual determines.
+      for (int o = k; o < K; ++o) {
+        if (group[o] != k) continue;
         const Eigen::Vector3d p = prob.point(x(), o), f = prob.force(x(), o);
-        Eigen::Matrix<double, 6, 1> w;
-        w << (p - prob.contact(o).p_WLo).cross(f), f;
-        target.noalias() -= prob.contact(o).J_WL.transpose() * w;
+        c.f_W += f;
+        c.n_W += (p - o_W).cross(f);
       }
-      const Eigen::Matrix<double, 6, 1> w = fitWrench(slot.body);
-      c.n_W = w.head<3>();
-      c.f_W = w.tail<3>();
-      c.p_WC = slot.p_WLo;
+      c.p_WC = o_W;
       c.p_BC.setZero();
       c.point_on_mesh = false;
     }
@@ -689,7 +857,8 @@ void MultiContactEstimator::Impl::report(bool solved) {
   num_tracks = K;
   out.count = static_cast<int>(out.contacts.size());
   out.detected = out.count > 0;
-  out.status = !solved            ? MultiStatus::kFallback
+  out.status = out.count == 0     ? MultiStatus::kNoContact
+               : !solved          ? MultiStatus::kFallback
                : all_identifiable ? MultiStatus::kSolved
                                   : MultiStatus::kNotIdentifiable;
 }
@@ -730,6 +899,7 @@ const MultiEstimate& MultiContactEstimator::update(const Estimate& single) {
   if (single.residual.size() != m.nv || !single.residual.allFinite())
     return finish(MultiStatus::kInputRejected);
   if (m.obs.calibrating()) return finish(MultiStatus::kNoContact);
+  m.setSampleThresholds();
   m.branch.setResidual(single.residual, m.thresholds);
   if (!single.detected && !m.branch.anyExcess()) return finish(MultiStatus::kNoContact);
   m.prob.tauDelta() = single.residual;
@@ -743,6 +913,7 @@ const MultiEstimate& MultiContactEstimator::update(const Estimate& single) {
     const Track& t = m.previous[i];
     if (!t.solved) continue;
     const int k = m.addSlot(t.body, t.id);
+    m.info[k].age = t.age;
     const ContactSlot& slot = m.prob.contact(k);
     m.info[k].p_W = slot.p_WLo + slot.R_WL * t.p_B;
     m.info[k].n_W = slot.R_WL * t.n_B;
@@ -758,14 +929,17 @@ const MultiEstimate& MultiContactEstimator::update(const Estimate& single) {
   const int leaves = m.branch.leaves(m.cfg.max_contacts, m.leaf_bodies.data());
   for (int i = 0; i < m.num_weak_previous; ++i) {
     const Track& t = m.weak_previous[i];
-    bool behind_a_leaf = false, taken = false;
+    // It stands in for the candidate of the leaf it is behind, so only for a leaf that no contact
+    // covers yet: beside a contact that covers the leaf it would be a second candidate that no
+    // excess torque asks for.
+    bool behind_a_leaf = false, covered = false;
     for (int l = 0; l < leaves && !behind_a_leaf; ++l) {
       const std::vector<int>& below = m.obs.subtree(m.leaf_bodies[l]);
       behind_a_leaf = std::find(below.begin(), below.end(), t.body) != below.end();
+      for (int k = 0; behind_a_leaf && k < m.prob.numContacts() && !covered; ++k)
+        covered = std::find(below.begin(), below.end(), m.prob.contact(k).body) != below.end();
     }
-    for (int k = 0; k < m.prob.numContacts() && !taken; ++k)
-      taken = m.prob.contact(k).body == t.body;
-    if (!behind_a_leaf || taken) continue;
+    if (!behind_a_leaf || covered) continue;
     const int k = m.addSlot(t.body, -1);
     if (k < 0) break;
     const ContactSlot& slot = m.prob.contact(k);
@@ -775,8 +949,11 @@ const MultiEstimate& MultiContactEstimator::update(const Estimate& single) {
     m.encodeGuess(k);
   }
   int persisted = m.prob.numContacts();
-  for (int i = 0; i < m.num_previous; ++i)
-    if (!m.previous[i].solved) m.addSlot(m.previous[i].body, m.previous[i].id);
+  for (int i = 0; i < m.num_previous; ++i) {
+    if (m.previous[i].solved) continue;
+    if (const int k = m.addSlot(m.previous[i].body, m.previous[i].id); k >= 0)
+      m.info[k].age = m.previous[i].age;
+  }
   for (int i = 0; i < leaves; ++i) {
     const int leaf = m.leaf_bodies[i];
     const std::vector<int>& below = m.obs.subtree(leaf);
@@ -889,6 +1066,7 @@ const MultiEstimate& MultiContactEstimator::update(const Estimate& single) {
     }
     break;
   }
+  m.dropDependent(&solved);
   m.report(solved);
   out.update_seconds = std::chrono::duration<double>(Clock::now() - start).count();
   return out;

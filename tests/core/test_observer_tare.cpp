@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "proprio/core/model_error.h"
 #include "proprio/core/observer.h"
 #include "proprio/core/plant.h"
@@ -57,6 +59,49 @@ TEST(ObserverTare, RemovesTheModelsWeightError) {
   const Standstill tared = standStill(exact, observed, 1.0);
   EXPECT_LT(tared.max_f, 0.1 * std::abs(dm_g));
   EXPECT_EQ(tared.detected_in_window, 0);
+}
+
+// The motor torques the residual used and their mean over the window's second half (the samples
+// the offset is averaged over): what a gain error leaves in the residual after the tare is the gain
+// times the torque's change since then (the multi-contact estimator's gain-error thresholds).
+TEST(ObserverTare, KeepsTheStandstillTorques) {
+  const RobotModel robot = loadUrdf(test::ownModelUrdf());
+  PlantConfig pc;
+  pc.noise.torque_noise = 0.1;
+  pc.noise.torque_gain_error = 0.05;
+  Plant plant(robot, pc);
+  ObserverConfig oc;
+  oc.tare_time = 0.5;
+  Observer observer(robot, plant.layout(), oc);
+  const int window = static_cast<int>(std::lround(oc.tare_time * oc.rate));
+  Eigen::VectorXd sum = Eigen::VectorXd::Zero(robot.dof());
+  SensorFrame s;
+  for (int i = 0; i < window; ++i) {
+    plant.step(&s, nullptr);
+    observer.update(s);
+    EXPECT_EQ(observer.jointTorques().size(), robot.dof());
+    if (i >= window / 2) sum += observer.jointTorques();
+    if (i + 1 < window) {
+      EXPECT_EQ(observer.tareTorques().norm(), 0.0) << "sample " << i;
+    }
+  }
+  const Eigen::VectorXd mean = sum / double(window - window / 2);
+  ASSERT_GT(mean.cwiseAbs().maxCoeff(), 0.3) << "the joints hold the standing posture";
+  EXPECT_LT((observer.tareTorques() - mean).cwiseAbs().maxCoeff(), 1e-9);
+  // Standing still, the filtered torques stay at their standstill values (noise 0.1 N m).
+  for (int i = 0; i < 40; ++i) {
+    plant.step(&s, nullptr);
+    observer.update(s);
+  }
+  EXPECT_LT((observer.jointTorques() - observer.tareTorques()).cwiseAbs().maxCoeff(), 0.3);
+  observer.reset();
+  EXPECT_EQ(observer.tareTorques().norm(), 0.0);
+
+  ObserverConfig none;
+  Observer untared(robot, plant.layout(), none);
+  plant.step(&s, nullptr);
+  untared.update(s);
+  EXPECT_EQ(untared.tareTorques().norm(), 0.0);
 }
 
 TEST(ObserverTare, RefusesANegativeWindow) {

@@ -381,6 +381,7 @@ multicontact:
   max_iterations: 80
   tolerance: 1e-9
   time_budget_ms: 2.5
+  torque_gain_error: 0.1
   ceres: {linear_solver: dense_qr, threads: 1}
   ipopt: {print_level: 0}
 )",
@@ -398,6 +399,7 @@ multicontact:
   EXPECT_EQ(c.solver.max_iterations, 80);
   EXPECT_DOUBLE_EQ(c.solver.tolerance, 1e-9);
   EXPECT_DOUBLE_EQ(c.solver.time_budget_ms, 2.5);
+  EXPECT_DOUBLE_EQ(c.torque_gain_error, 0.1);
   // Only the chosen solver's own options reach it.
   const std::map<std::string, std::string> ceres{{"linear_solver", "dense_qr"}, {"threads", "1"}};
   EXPECT_EQ(c.solver.extra, ceres);
@@ -465,6 +467,10 @@ TEST(Scenario, RefusesBadEstimatorsAndMultiContactKeys) {
   const std::string budget = refusal(withTail("multicontact: {time_budget_ms: -1}\n", &line));
   EXPECT_NE(budget.find("multicontact.time_budget_ms: expected a number >= 0"), std::string::npos)
       << budget;
+  const std::string gain = refusal(withTail("multicontact: {torque_gain_error: 1.5}\n", &line));
+  EXPECT_NE(gain.find("multicontact.torque_gain_error: expected a fraction in [0, 1), got '1.5'"),
+            std::string::npos)
+      << gain;
   const std::string option =
       refusal(withTail("multicontact:\n  ipopt: {print_level: [0]}\n", &line));
   EXPECT_NE(option.find("s.yaml:" + std::to_string(line + 1) +

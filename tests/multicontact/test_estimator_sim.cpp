@@ -290,6 +290,8 @@ TEST(MultiContactSim, RealisticNoiseFrictionMassErrorTare) {
   // of the stacked problem from fitting noise (1e-6, the noise-free default, falls back to the
   // linear guess on about 10 % of the samples here).
   s.multi.regularization = 1e-3;
+  // The drives' gain error as the sensors declare it (two standard deviations).
+  s.multi.torque_gain_error = 2.0 * NoiseConfig::realistic().figures().torque_gain_error;
   const RunStats st = run(robot, s);
   report("own, realistic noise, friction, 5 % mass error, tare", robot, s, st);
   expectPerContact(st, 0.90, 3.0, 0.0, 3e-2);

@@ -225,6 +225,13 @@ class Observer {
   /// True while the standstill calibration (ObserverConfig::tare_time) is running: the stream is
   /// declared contact-free and the residual is not yet corrected.
   bool calibrating() const;
+  /// The motor torques the last sample's residual used (filtered as its other terms), by
+  /// independent coordinate (size dof), N m (N for a prismatic joint).
+  const Eigen::VectorXd& jointTorques() const;
+  /// Their mean over the standstill calibration's window (zero without one, or until it ends).
+  /// The tare takes a torque reading's gain error g_j at the standstill torque into the offset:
+  /// what is left of it in the residual is g_j (jointTorques() - tareTorques()).
+  const Eigen::VectorXd& tareTorques() const;
 
  private:
   struct Impl;

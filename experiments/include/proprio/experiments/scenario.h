@@ -136,6 +136,8 @@ struct ScenarioMultiContact {
   std::optional<double> mu;
   std::optional<std::string> direction;  ///< push | pull | either
   std::optional<double> regularization;  ///< rho, relative to the row weights
+  /// Relative bound on the motor torques' gain error (MultiContactConfig::torque_gain_error).
+  std::optional<double> torque_gain_error;
   std::optional<int> max_iterations;
   std::optional<double> tolerance;
   std::optional<double> time_budget_ms;

@@ -40,6 +40,16 @@ struct MultiContactConfig {
   /// threshold (Observer::jointThresholds()), the base force rows by the inverse of the detection
   /// threshold, the base moment rows by the inverse of (detection threshold * base_moment_arm).
   double base_moment_arm = 0.1;  ///< m
+  /// Relative bound on the motor torque readings' gain error (a fraction, e.g. two standard
+  /// deviations of the drives' calibration; 0: exact gains). A gain error g_j leaves
+  /// g_j (tau_j - tau_j at the tare) in joint j's residual row (Observer::jointTorques(),
+  /// Observer::tareTorques()): torque that no contact causes, largest on the joints that carry
+  /// the pushes down to the feet. Per sample, joint j's threshold grows to
+  /// threshold_j + torque_gain_error |tau_j - tau_j at the tare| in the branch analysis and in
+  /// the tests that add and keep a candidate, so a candidate needs evidence beyond what the gain
+  /// error explains. The row weights stay the observer's thresholds' inverses (reweighting by the
+  /// bound moved the two-contact estimates by 0.3-0.4 N and 1-2 mm more under realistic noise).
+  double torque_gain_error = 0.0;
   /// Solves per sample alternating with moving the charts onto the meshes (solveOnSurface).
   int surface_rounds = 4;
   /// Solver options (iterations, tolerance, time budget and solver-specific ones).
