@@ -121,7 +121,8 @@ struct MultiContactEstimator::Impl {
   std::vector<int> leaf_bodies;
   std::vector<LineCrossing> crossings;
   std::vector<int> ranks;
-  std::vector<int> group;  // report(): the first slot of each slot's non-identifiable group
+  bool ranks_current = false;  // ranks are those of the current slots and unknowns
+  std::vector<int> group;      // report(): the first slot of each slot's non-identifiable group
 
   // Scratch.
   Eigen::MatrixXd Bw;  // nv x 6 max: W J_k^T per contact
@@ -529,6 +530,7 @@ bool MultiContactEstimator::Impl::dropDependent(bool* solved) {
   bool dropped = false;
   for (int pass = 0; pass + 1 < cfg.max_contacts && prob.numContacts() > 1; ++pass) {
     prob.contactRanks(x().data(), cfg.rank_tolerance, ranks.data());
+    ranks_current = true;
     int a = -1, b = -1;
     for (int k = 0; k < prob.numContacts() && b < 0; ++k)
       if ((b = dependentPartner(k)) >= 0) a = k;
@@ -573,6 +575,7 @@ bool MultiContactEstimator::Impl::dropDependent(bool* solved) {
       break;
     }
     *solved = load(trial);
+    ranks_current = false;
     dropped = true;
   }
   return dropped;
@@ -757,7 +760,8 @@ void MultiContactEstimator::Impl::report(bool solved) {
     num_tracks = 0;
     return;
   }
-  prob.contactRanks(x().data(), cfg.rank_tolerance, ranks.data());
+  if (!ranks_current) prob.contactRanks(x().data(), cfg.rank_tolerance, ranks.data());
+  ranks_current = false;
 
   // Ids: a persisting contact keeps its own; a new one takes the id of the contact it replaces
   // (heir_of) or of a contact that ended on the previous sample on the same body near the same
@@ -889,6 +893,7 @@ const MultiEstimate& MultiContactEstimator::update(const Estimate& single) {
   m.num_weak_previous = m.num_weak;
   m.num_weak = 0;
   m.prob.setNumContacts(0);
+  m.ranks_current = false;
 
   const auto finish = [&](MultiStatus status) -> const MultiEstimate& {
     out.status = status;
