@@ -297,6 +297,71 @@ TEST(MultiContactSim, RealisticNoiseFrictionMassErrorTare) {
   expectPerContact(st, 0.90, 3.0, 0.0, 3e-2);
 }
 
+// BM_MultiContactUpdate's stream (realistic noise with the drives' 5 % gain error, welded feet,
+// tare, 25 N on both elbows and 20 N on the head): the gain error leaves torque on the legs that
+// carry the pushes. Without a bound on it, a phantom contact appears on a shin; with
+// torque_gain_error (two standard deviations) the three contacts are found on every steady
+// sample, in a few solver iterations.
+TEST(MultiContactSim, TorqueGainErrorMakesNoPhantomContact) {
+  const RobotModel& robot = ownRobot();
+  PlantConfig pc;
+  pc.noise = NoiseConfig::realistic();
+  pc.feet = PlantConfig::Feet::kWelded;
+  pc.posture = paperPosture(robot);
+  const auto push = [](const char* link, const Eigen::Vector3d& p_L, const Eigen::Vector3d& f_L) {
+    ExternalForce f;
+    f.link = link;
+    f.p_L = p_L;
+    f.f = f_L;
+    f.in_link_frame = true;
+    f.start = 1.3;
+    f.ramp = 0.2;
+    return f;
+  };
+  pc.contacts = {push("r_elbow_link", {0.036, 0.0, -0.08}, {-25.0, 0.0, 8.0}),
+                 push("l_elbow_link", {0.036, 0.0, -0.08}, {-25.0, 0.0, -8.0}),
+                 push("head_link", {0.09, 0.0, 0.05}, {-20, 3, 0})};
+  Plant plant(robot, pc);
+  std::vector<SensorFrame> frames;
+  plant.run(2.6, &frames, nullptr);
+  ObserverConfig oc;
+  oc.isolation = ObserverConfig::Isolation::kRobust;
+  oc.selection = ObserverConfig::Selection::kPush;
+  oc.joint_threshold = 0.8;
+  oc.release_ratio = 0.8;
+  oc.debounce = 2;
+  oc.tare_time = 1.0;
+  for (const double bound : {0.0, 2.0 * NoiseConfig::realistic().figures().torque_gain_error}) {
+    Observer obs(robot, plant.layout(), oc);
+    mc::MultiContactConfig mcc;
+    mcc.regularization = 1e-3;
+    mcc.solver.time_budget_ms = 0.0;
+    mcc.torque_gain_error = bound;
+    mc::MultiContactEstimator est(obs, mcc, solvers::makeSolver("ceres"));
+    int steady = 0, three = 0, more = 0;
+    std::vector<double> iterations;
+    for (const SensorFrame& f : frames) {
+      const mc::MultiEstimate& m = est.update(obs.update(f));
+      if (f.t < 1.8) continue;
+      ++steady;
+      three += m.count == 3;
+      more += m.count > 3;
+      iterations.push_back(m.iterations);
+    }
+    std::printf(
+        "torque_gain_error %.2f: %d steady samples, 3 contacts on %d, more on %d, median "
+        "%.0f iterations\n",
+        bound, steady, three, more, median(iterations));
+    ASSERT_GT(steady, 100);
+    if (bound == 0.0) {
+      EXPECT_GT(more, 0) << "the stream should show the phantom the bound prevents";
+    } else {
+      EXPECT_EQ(three, steady);
+      EXPECT_LE(median(iterations), 10.0);
+    }
+  }
+}
+
 // One contact through the multi-contact estimator and the single observer on the same stream:
 // the same link and the same force.
 TEST(MultiContactSim, SingleContactAgreesWithTheSingleObserver) {
