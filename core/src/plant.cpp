@@ -175,6 +175,9 @@ struct StabilizerState {
 struct FrictionJoint {
   int q = -1, u = -1;
   double coulomb = 0, viscous = 0, stat = 0, k = 0, d = 0;
+  /// N m: a stick/slip transition whose torque jump is below this (the jump would move the joint
+  /// through its PD by less than the integrator's accuracy, in rad) does not restart it.
+  double jump_tolerance = 0;
   double anchor = 0;
   bool slipping = false;
 };
@@ -252,6 +255,18 @@ struct Plant::Impl {
   double t_offset = 0;    ///< simulation time of plant time 0
   long sample = 0;        ///< index of the next sample
   long period_index = 0;  ///< control periods simulated since construction (settling included)
+  /// The run's start after settling, which Plant::restart returns to: the state and everything
+  /// the forces and the stabilizer carry from one period to the next.
+  struct Settled {
+    double t = 0;
+    SimTK::Vector y;  ///< q, u, z (the plant has no discrete state)
+    std::vector<Foot> feet;
+    std::vector<FrictionJoint> friction;
+    std::vector<PdJoint> pd;
+    StabilizerState stab;
+    double ramp_t0 = 0;
+    long period_index = 0;
+  } settled;
 
   Impl(const RobotModel& r, const PlantConfig& c) : robot(r), config(c), rng(c.seed) {}
 
@@ -332,8 +347,10 @@ struct Plant::Impl {
   }
 
   // Re-anchors slipping contacts and joints at a control-period boundary. Returns true when a
-  // force changed discontinuously (the integrator must restart).
-  bool updateFriction(const SimTK::State& s) {
+  // force changed discontinuously (the integrator must restart): a foot point's stick/slip
+  // transition, a joint's with a torque jump above its jump_tolerance (a smaller one sets
+  // *small_jump).
+  bool updateFriction(const SimTK::State& s, bool* small_jump) {
     bool changed = false;
     if (compliant) {
       for (Foot& foot : feet) {
@@ -370,16 +387,23 @@ struct Plant::Impl {
       }
     }
     for (FrictionJoint& fj : friction) {
-      const double q = s.getQ()[fj.q];
+      const double q = s.getQ()[fj.q], u = s.getU()[fj.u];
       const double stretch = q - fj.anchor;
       const double lim = fj.slipping ? fj.coulomb : fj.stat;
+      const FrictionJoint before = fj;
       if (fj.k * std::abs(stretch) > lim) {
         fj.anchor = q - std::copysign(fj.coulomb / fj.k, stretch);
-        if (!fj.slipping) changed = true;
         fj.slipping = true;
       } else if (fj.slipping) {
         fj.slipping = false;
-        changed = true;
+      }
+      if (before.slipping != fj.slipping) {
+        const double jump = std::abs(frictionTorque(fj, q, u) - frictionTorque(before, q, u));
+        if (jump > fj.jump_tolerance) {
+          changed = true;
+        } else if (jump > 0.0) {
+          *small_jump = true;
+        }
       }
     }
     return changed;
@@ -418,6 +442,9 @@ struct Plant::Impl {
   }
 
   void build();
+  void setContacts(const std::vector<ExternalForce>& contacts);
+  void drawRunNoise();
+  void startSettled();
   void buildStabilizer(std::vector<Eigen::Isometry3d>* X_RB, Eigen::Isometry3d* X_WR);
   void setLegs(const std::vector<Eigen::Isometry3d>& X_RB, const Eigen::Isometry3d& X_WR);
   void legStep(const Eigen::Vector2d& shift);
@@ -782,31 +809,13 @@ void Plant::Impl::build() {
     const double kp = gains[robot.joints[master].coordinate].kp;
     fj.k = jf.stiffness > 0 ? jf.stiffness : 20.0 * kp;
     fj.d = 2.0 * 0.7 * std::sqrt(fj.k * inertia_eff[k]);
+    fj.jump_tolerance = c.accuracy * kp;
     fj.anchor = j.isMimic()
                     ? j.mimic.multiplier * q_des[robot.joints[master].coordinate] + j.mimic.offset
                     : q_des[j.coordinate];
     if (fj.coulomb > 0 || fj.viscous > 0 || fj.stat > 0) friction.push_back(fj);
   }
-  // External forces.
-  for (size_t i = 0; i < c.contacts.size(); ++i) {
-    const ExternalForce& e = c.contacts[i];
-    const std::string where = "PlantConfig::contacts[" + std::to_string(i) + "]";
-    if (!robot.hasFrame(e.link))
-      throw std::invalid_argument(where + ": unknown link '" + e.link + "'");
-    if (!(e.start >= 0) || !(e.ramp >= 0) || !(e.end > e.start))
-      throw std::invalid_argument(where + ": expected 0 <= start < end and ramp >= 0, got start " +
-                                  std::to_string(e.start) + ", end " + std::to_string(e.end) +
-                                  ", ramp " + std::to_string(e.ramp));
-    if (e.turns && !std::isfinite(e.end))
-      throw std::invalid_argument(where + ": a turning force needs a finite end");
-    const Frame& f = robot.frame(e.link);
-    ExtForce x;
-    x.spec = e;
-    x.body = f.body;
-    x.p_B = f.X_BF * e.p_L;
-    x.R_BL = f.X_BF.linear();
-    ext.push_back(x);
-  }
+  setContacts(c.contacts);
 
   // Contact parameters.
   if (!(c.contact.sole_modulus >= 0 && c.contact.sole_thickness > 0 && c.contact.sink > 0))
@@ -842,23 +851,7 @@ void Plant::Impl::build() {
                                            : (rubber ? k_n / 3.0 : k_n);
   d_t = 2.0 * 0.3 * std::sqrt(k_t * m_total / std::max(npoints, 1));
 
-  // Noise: per-joint torque bias, drawn once.
-  torque_bias = Eigen::VectorXd::Zero(n);
-  for (int i = 0; i < n; ++i) torque_bias[i] = gauss(noise.torque_bias);
-  // Then (the draws above keep their order for a given seed) the torque gains, the force/torque
-  // offsets and the IMU biases.
-  torque_gain = Eigen::VectorXd::Ones(n);
-  for (int i = 0; i < n; ++i) torque_gain[i] += gauss(noise.torque_gain_error);
-  q_read_prev = dq_filtered = Eigen::VectorXd::Zero(n);
-  for (size_t k = 0; k < feet.size(); ++k) {
-    Eigen::Vector3d f, t;
-    for (int i = 0; i < 3; ++i) f[i] = gauss(noise.ft_force_offset);
-    for (int i = 0; i < 3; ++i) t[i] = gauss(noise.ft_torque_offset);
-    ft_force_offset.push_back(f);
-    ft_torque_offset.push_back(t);
-  }
-  for (int i = 0; i < 3; ++i) gyro_bias[i] = gauss(noise.gyro_bias);
-  for (int i = 0; i < 3; ++i) accel_bias[i] = gauss(noise.accel_bias);
+  drawRunNoise();
 
   // Friction anchors where the points start.
   for (Foot& foot : feet)
@@ -886,6 +879,56 @@ void Plant::Impl::build() {
   integ->setMaximumStepSize(period);
   integ->setReturnEveryInternalStep(false);
   integ->initialize(state);
+}
+
+// The external forces, validated (naming the first bad one) before any replaces the current ones.
+void Plant::Impl::setContacts(const std::vector<ExternalForce>& contacts) {
+  std::vector<ExtForce> list;
+  for (size_t i = 0; i < contacts.size(); ++i) {
+    const ExternalForce& e = contacts[i];
+    const std::string where = "PlantConfig::contacts[" + std::to_string(i) + "]";
+    if (!robot.hasFrame(e.link))
+      throw std::invalid_argument(where + ": unknown link '" + e.link + "'");
+    if (!(e.start >= 0) || !(e.ramp >= 0) || !(e.end > e.start))
+      throw std::invalid_argument(where + ": expected 0 <= start < end and ramp >= 0, got start " +
+                                  std::to_string(e.start) + ", end " + std::to_string(e.end) +
+                                  ", ramp " + std::to_string(e.ramp));
+    if (e.turns && !std::isfinite(e.end))
+      throw std::invalid_argument(where + ": a turning force needs a finite end");
+    const Frame& f = robot.frame(e.link);
+    ExtForce x;
+    x.spec = e;
+    x.body = f.body;
+    x.p_B = f.X_BF * e.p_L;
+    x.R_BL = f.X_BF.linear();
+    list.push_back(x);
+  }
+  ext = std::move(list);
+  config.contacts = contacts;
+}
+
+// The per-run noise draws from config.seed (per-joint torque bias first, then, in this order, the
+// torque gains, the force/torque offsets and the IMU biases), and the encoder filter at its start.
+void Plant::Impl::drawRunNoise() {
+  const int n = robot.dof();
+  rng.seed(config.seed);
+  ft_force_offset.clear();
+  ft_torque_offset.clear();
+  have_q_read = false;
+  torque_bias = Eigen::VectorXd::Zero(n);
+  for (int i = 0; i < n; ++i) torque_bias[i] = gauss(noise.torque_bias);
+  torque_gain = Eigen::VectorXd::Ones(n);
+  for (int i = 0; i < n; ++i) torque_gain[i] += gauss(noise.torque_gain_error);
+  q_read_prev = dq_filtered = Eigen::VectorXd::Zero(n);
+  for (size_t k = 0; k < feet.size(); ++k) {
+    Eigen::Vector3d f, t;
+    for (int i = 0; i < 3; ++i) f[i] = gauss(noise.ft_force_offset);
+    for (int i = 0; i < 3; ++i) t[i] = gauss(noise.ft_torque_offset);
+    ft_force_offset.push_back(f);
+    ft_torque_offset.push_back(t);
+  }
+  for (int i = 0; i < 3; ++i) gyro_bias[i] = gauss(noise.gyro_bias);
+  for (int i = 0; i < 3; ++i) accel_bias[i] = gauss(noise.accel_bias);
 }
 
 void Plant::Impl::setLegs(const std::vector<Eigen::Isometry3d>& X_RB,
@@ -1118,10 +1161,16 @@ void Plant::Impl::advance() {
   const double t_next = static_cast<double>(period_index) * period;
   while (integ->getTime() < t_next) integ->stepTo(t_next, t_next);
   if (stab.running) stabilize(integ->getState());
-  if (updateFriction(integ->getState())) {
+  // A restart (order 1, a new finite-difference Jacobian: 87 evaluations of the dynamics) only
+  // for a force jump; a joint's small stick/slip jump is left to the error control (with friction
+  // on every joint, restarting on each came every 1.7 periods and cost 2/3 of the plant's time).
+  bool small_jump = false;
+  if (updateFriction(integ->getState(), &small_jump)) {
     SimTK::State& s = integ->updAdvancedState();
     s.invalidateAllCacheAtOrAbove(SimTK::Stage::Dynamics);
     integ->reinitialize(SimTK::Stage::Dynamics, false);
+  } else if (small_jump) {
+    integ->updAdvancedState().invalidateAllCacheAtOrAbove(SimTK::Stage::Dynamics);
   }
 }
 
@@ -1150,7 +1199,31 @@ void Plant::Impl::placeAndSettle() {
   base_damping = false;
   settling = false;
   t_offset = static_cast<double>(period_index) * period;
+  settled.t = integ->getState().getTime();
+  settled.y = integ->getState().getY();
+  settled.feet = feet;
+  settled.friction = friction;
+  settled.pd = pd;
+  settled.stab = stab;
+  settled.ramp_t0 = ramp_t0;
+  settled.period_index = period_index;
+  startSettled();
+}
+
+// The run starts at the settled state, the integrator restarted there (a reinitialization keeps
+// no history: a restart continues exactly as a new plant does).
+void Plant::Impl::startSettled() {
+  feet = settled.feet;
+  friction = settled.friction;
+  pd = settled.pd;
+  stab = settled.stab;
+  ramp_t0 = settled.ramp_t0;
+  period_index = settled.period_index;
+  sample = 0;
   SimTK::State& s = integ->updAdvancedState();
+  s.setTime(settled.t);
+  s.updY() = settled.y;
+  sb.system.realize(s, SimTK::Stage::Velocity);
   s.invalidateAllCacheAtOrAbove(SimTK::Stage::Dynamics);
   integ->reinitialize(SimTK::Stage::Dynamics, false);
 }
@@ -1268,6 +1341,13 @@ Plant::Plant(const RobotModel& robot, const PlantConfig& config)
 }
 
 Plant::~Plant() = default;
+
+void Plant::restart(std::uint64_t seed, const std::vector<ExternalForce>& contacts) {
+  impl_->setContacts(contacts);
+  impl_->config.seed = seed;
+  impl_->drawRunNoise();
+  impl_->startSettled();
+}
 
 const SensorLayout& Plant::layout() const { return impl_->layout; }
 const RobotModel& Plant::robot() const { return impl_->robot; }

@@ -2,8 +2,11 @@
 // the trial loop (process CPU time, which a shared machine distorts less than wall time), one job.
 //  - BM_SweepStaticSingle: single contacts, the robust single-contact observer (goal 10,000/s).
 //  - BM_SweepStaticPairMulti: two contacts, the multi-contact estimator with Ceres (goal 1,000/s).
-//  - BM_SweepDynamic: plant runs with one contact, the robust observer; rtf = simulated time per
-//    CPU second (goal 15).
+//  - BM_SweepDynamic: plant runs with one contact, the robust observer, one posture; rtf_per_cpu =
+//    trial time (settle to the end of the hold) per CPU second (goal 15), plant_rtf_per_cpu = the
+//    time the plant actually simulated per CPU second (one settling per job and named posture).
+//  - BM_SweepDynamicFriction: single_vs_multi.yaml's plant (friction on every joint, realistic
+//    noise, half the postures random) with the single-contact observer only.
 //  - BM_SweepJobs: the pair sweep with --jobs 1 and then --jobs 2: speedup = wall time of one job
 //    over that of two (goal 1.8 on 2 free cores; meaningless on a loaded machine), cpu_ratio =
 //    CPU time of two jobs over one (about 1 when nothing is shared: no lock, allocator or output
@@ -64,22 +67,53 @@ estimators:
 }
 BENCHMARK(BM_SweepStaticPairMulti)->Iterations(1)->Unit(benchmark::kSecond);
 
+void reportDynamic(benchmark::State& state, const proprio::SweepResult& r, double per_trial) {
+  report(state, r);
+  state.counters["rtf_per_cpu"] = r.realtime_factor;
+  state.counters["rtf_check"] = r.cpu_seconds > 0 ? r.trials_done * per_trial / r.cpu_seconds : 0;
+  state.counters["plant_s"] = r.plant_seconds;
+  state.counters["plant_rtf_per_cpu"] = r.plant_realtime_factor;
+}
+
 void BM_SweepDynamic(benchmark::State& state) {
   const double per_trial = 0.5 + 0.3 + 0.2 + 0.5;  // settle, quiet, ramp, hold
-  for (auto _ : state) {
-    const proprio::SweepResult r = runText("dynamic", R"(trials: 6
+  for (auto _ : state)
+    reportDynamic(state, runText("dynamic", R"(trials: 12
 mode: dynamic
 contacts: {links: ["*elbow_link", "*wrist*", "*shoulder_roll_link"]}
 dynamic: {settle: 0.5, quiet: 0.3, ramp: 0.2, hold: 0.5}
 estimators:
   - {name: robust, type: single, observer: {isolation: robust, selection: push}}
-)");
-    report(state, r);
-    state.counters["rtf_per_cpu"] = r.realtime_factor;
-    state.counters["rtf_check"] = r.cpu_seconds > 0 ? r.trials_done * per_trial / r.cpu_seconds : 0;
-  }
+)"),
+                  per_trial);
 }
 BENCHMARK(BM_SweepDynamic)->Iterations(1)->Unit(benchmark::kSecond);
+
+// single_vs_multi.yaml's plant (friction on every joint, realistic noise, its postures, half of
+// them random and settled each) with the single-contact observer only: the plant's own cost.
+void BM_SweepDynamicFriction(benchmark::State& state) {
+  const double per_trial = 0.5 + 0.6 + 0.2 + 0.5;
+  for (auto _ : state)
+    reportDynamic(state, runText("dynamic_friction", R"(trials: 12
+seed: 2023
+mode: dynamic
+contacts: {counts: [1, 2, 3], links: all, different_links: true,
+           force: {min: 10, max: 40, direction: push, cone: 30}}
+postures:
+  named:
+    standing: {}
+    arms_forward: {r_shoulder_pitch: -0.5, l_shoulder_pitch: -0.5, r_elbow: -0.5, l_elbow: -0.5}
+  random: {share: 0.5, fraction: 0.3}
+sensors: {noise: realistic}
+friction:
+  "*": {coulomb: 0.1, viscous: 0.05, static: 0.15}
+dynamic: {rate: 200, settle: 0.5, quiet: 0.6, ramp: 0.2, hold: 0.5}
+estimators:
+  - {name: single, type: single, observer: {isolation: robust, selection: push, rows: all, tare: 0.5}}
+)"),
+                  per_trial);
+}
+BENCHMARK(BM_SweepDynamicFriction)->Iterations(1)->Unit(benchmark::kSecond);
 
 void BM_SweepJobs(benchmark::State& state) {
   const char* body = R"(trials: 1000

@@ -9,6 +9,8 @@
 #include <ctime>
 #include <iostream>
 #include <limits>
+#include <map>
+#include <memory>
 #include <mutex>
 #include <set>
 #include <thread>
@@ -433,6 +435,9 @@ class Worker {
     emit(trial, tallies, rows, timing);
   }
 
+  /// Seconds the plants simulated (the settling of each new plant, then every trial's run).
+  double simulated() const { return simulated_; }
+
   int countOf(int k) const {
     double cum = 0.0;
     int last = sw_.counts.begin()->first;
@@ -767,7 +772,24 @@ class Worker {
       f.end = hold_end + sw_.ramp + 1.0;
       pc.contacts.push_back(f);
     }
-    Plant plant(w_.robot, pc);
+    // One settled plant per named posture, restarted for each trial on it (the same bits as a new
+    // plant: Plant::restart); a random posture settles a plant of its own.
+    std::unique_ptr<Plant> own;
+    Plant* plant_ptr = nullptr;
+    if (t.posture != "random") {
+      if (auto it = plants_.find(t.posture); it != plants_.end()) {
+        it->second->restart(pc.seed, pc.contacts);
+        plant_ptr = it->second.get();
+      }
+    }
+    if (!plant_ptr) {
+      own = std::make_unique<Plant>(w_.robot, pc);
+      simulated_ += sw_.settle;
+      plant_ptr = own.get();
+      if (t.posture != "random" && plants_.size() < kMaxPlants)
+        plant_ptr = plants_.emplace(t.posture, std::move(own)).first->second.get();
+    }
+    Plant& plant = *plant_ptr;
     for (auto& e : estimators_) e->reset();
     std::vector<char> failed(estimators_.size(), 0);
     const int n = static_cast<int>(std::llround(hold_end * sw_.rate));
@@ -795,6 +817,7 @@ class Worker {
         tally.iterations.push_back(outputs_[e].iterations);
       }
     }
+    simulated_ += n / sw_.rate;
     if (std::abs(truth.X_WB.translation().z() - z0) > 0.05)
       throw std::runtime_error("the robot fell (its base moved " +
                                formatNumber(truth.X_WB.translation().z() - z0) + " m)");
@@ -895,6 +918,9 @@ class Worker {
   Eigen::VectorXd nu_dot_, r1_;
   std::vector<SensorFrame> frames_;
   std::vector<char> used_;
+  static constexpr size_t kMaxPlants = 16;
+  std::map<std::string, std::unique_ptr<Plant>> plants_;  ///< settled, by named posture
+  double simulated_ = 0.0;
 };
 
 std::string hms(double s) {
@@ -1107,6 +1133,9 @@ SweepResult runSweep(const Sweep& sweep, const SweepOptions& options) {
   if (sweep.mode == Sweep::Mode::kDynamic && result.cpu_seconds > 0)
     result.realtime_factor =
         done * (sweep.settle + sweep.quiet + sweep.ramp + sweep.hold) / result.cpu_seconds;
+  for (const auto& w : workers) result.plant_seconds += w->simulated();
+  if (result.cpu_seconds > 0)
+    result.plant_realtime_factor = result.plant_seconds / result.cpu_seconds;
   result.worker_trials = worker_trials;
   result.worker_cpu_seconds = worker_cpu;
   result.summary =
@@ -1122,8 +1151,12 @@ SweepResult runSweep(const Sweep& sweep, const SweepOptions& options) {
                 result.wall_seconds > 0 ? done / result.wall_seconds : 0.0);
   std::string speed = buf;
   if (sweep.mode == Sweep::Mode::kDynamic) {
-    std::snprintf(buf, sizeof(buf), "simulated %.1fx real time per CPU second\n",
-                  result.realtime_factor);
+    std::snprintf(buf, sizeof(buf),
+                  "trials of %.2f s (settle to the end of the hold) at %.1fx real time per CPU "
+                  "second; the plants simulated %.1f s at %.1fx (one settling per named posture "
+                  "and job)\n",
+                  sweep.settle + sweep.quiet + sweep.ramp + sweep.hold, result.realtime_factor,
+                  result.plant_seconds, result.plant_realtime_factor);
     speed += buf;
   }
   if (jobs > 1) {

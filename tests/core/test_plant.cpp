@@ -202,6 +202,64 @@ TEST(Plant, SameSeedGivesTheSameLogByteForByte) {
   EXPECT_NE(a, c);
 }
 
+TEST(Plant, RestartGivesTheSameSamplesAsANewPlant) {
+  // A sweep keeps one plant per posture and restarts it for each trial: the restarted run (another
+  // seed, other forces, joint friction and realistic noise) must be the bits of a new plant's.
+  PlantConfig config;
+  config.noise = NoiseConfig::realistic();
+  config.settle_time = 0.4;
+  for (const char* j : {"r_elbow", "r_shoulder_pitch", "l_knee"})
+    config.joint_friction[j] = JointFriction{0.1, 0.05, 0.15};
+  ExternalForce hand = pushOnHand();
+  hand.start = 0.1;
+  hand.ramp = 0.2;
+  config.seed = 3;
+  config.contacts = {hand};
+  ExternalForce other;
+  other.link = "l_elbow_link";
+  other.f = Eigen::Vector3d(0, -15, -5);
+  other.start = 0.05;
+  other.ramp = 0.1;
+  const auto record = [&](Plant* plant) {
+    std::vector<SensorFrame> frames;
+    std::vector<TruthFrame> truth;
+    plant->run(0.4, &frames, &truth);
+    std::ostringstream out;
+    writeSensorLog(out, plant->layout(), frames);
+    for (const TruthFrame& t : truth) {
+      out << t.X_WB.translation().transpose() << " " << t.contacts.size();
+      for (const ContactTruth& c : t.contacts) out << " " << c.f_W.transpose();
+      out << "\n";
+    }
+    return out.str();
+  };
+  Plant reused(ownModel(), config);
+  const std::string first = record(&reused);
+  reused.restart(11, {other});
+  EXPECT_EQ(reused.time(), 0.0);
+  EXPECT_EQ(reused.config().seed, 11u);
+  const std::string restarted = record(&reused);
+  config.seed = 11;
+  config.contacts = {other};
+  Plant fresh(ownModel(), config);
+  EXPECT_EQ(restarted, record(&fresh));
+  EXPECT_NE(restarted, first);
+  // Back to the first trial: the same bits again.
+  reused.restart(3, {hand});
+  EXPECT_EQ(record(&reused), first);
+  // A bad force is refused by name and leaves the plant as it was.
+  ExternalForce bad = other;
+  bad.link = "no_such_link";
+  try {
+    reused.restart(5, {bad});
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("no_such_link"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(reused.config().seed, 3u);
+  EXPECT_EQ(reused.config().contacts.size(), 1u);
+}
+
 TEST(Plant, LogWrittenAndReadBackGivesTheSameSamples) {
   PlantConfig config;
   config.noise = NoiseConfig::realistic();

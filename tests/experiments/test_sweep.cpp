@@ -4,11 +4,13 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <map>
+#include <set>
 #include <sstream>
 #include <string>
 
@@ -207,6 +209,56 @@ TEST(Sweep, JobsAndShardsGiveTheSameBytes) {
   } catch (const SweepError& e) {
     EXPECT_NE(std::string(e.what()).find("trial 0 is in both"), std::string::npos) << e.what();
   }
+}
+
+// Dynamic trials reuse one settled plant per named posture and job (Plant::restart): a trial must
+// give the same bytes whether its plant is new or was used before by other trials (one job runs
+// them all, two jobs share them out, three shards split them).
+TEST(Sweep, DynamicTrialsGiveTheSameBytesWhicheverPlantRanThem) {
+  const std::string dir = test::makeTempDir("sweep-dynamic-repro");
+  const std::string path = writeSweep(dir, sweepText(R"(trials: 6
+seed: 8
+mode: dynamic
+contacts:
+  counts: [1, 2]
+  links: ["*elbow_link", "*shoulder_roll_link", "*wrist*"]
+  force: {min: 10, max: 30}
+postures:
+  named:
+    standing: {}
+    arms_forward: {r_shoulder_pitch: -0.5, l_shoulder_pitch: -0.5, r_elbow: -0.5, l_elbow: -0.5}
+  random: {share: 0.2, fraction: 0.2}
+sensors: {noise: realistic}
+friction:
+  "*": {coulomb: 0.1, viscous: 0.05, static: 0.15}
+dynamic: {settle: 0.3, quiet: 0.15, ramp: 0.1, hold: 0.2}
+estimators:
+  - {name: robust, type: single, observer: {isolation: robust, selection: push}}
+)"));
+  const SweepResult r = run(path, dir + "/one");
+  EXPECT_TRUE(r.complete);
+  run(path, dir + "/two", 2);
+  std::vector<std::string> shards;
+  for (int k = 0; k < 3; ++k) {
+    shards.push_back(dir + "/shard" + std::to_string(k));
+    run(path, shards.back(), 1, {k, 3});
+  }
+  std::ostringstream sink;
+  EXPECT_TRUE(mergeSweeps(shards, dir + "/merged", false, &sink).complete);
+  const std::string one = test::readFile(dir + "/one/results.csv");
+  EXPECT_EQ(one, test::readFile(dir + "/two/results.csv"));
+  EXPECT_EQ(one, test::readFile(dir + "/merged/results.csv"));
+  // Some named posture has several trials, so one job restarted its plant at least once, and the
+  // plants simulated less than the trials' time.
+  const CsvTable t = readCsv(dir + "/one/results.csv");
+  std::map<std::string, std::set<int>> trials_by_posture;
+  for (size_t i = 0; i < t.rows.size(); ++i)
+    if (t.text(i, "posture") != "random")
+      trials_by_posture[t.text(i, "posture")].insert(static_cast<int>(t.number(i, "trial")));
+  size_t most = 0;
+  for (const auto& [name, trials] : trials_by_posture) most = std::max(most, trials.size());
+  EXPECT_GE(most, 2u);
+  EXPECT_LT(r.plant_seconds, 6 * 0.75 - 0.29);
 }
 
 // An estimator that throws on its third trial.

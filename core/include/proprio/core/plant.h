@@ -327,6 +327,13 @@ class Plant {
   /// machine); resizes *sensors only when its sizes do not match the layout.
   void step(SensorFrame* sensors, TruthFrame* truth);
 
+  /// Starts the run over at t = 0 from the state settling reached at construction, with another
+  /// noise seed and other external forces: the samples are the same bits as those of a Plant
+  /// constructed with config.seed = seed and config.contacts = contacts (the settling depends on
+  /// neither, so it is not repeated). Cost: the per-run noise draws, no simulation.
+  /// @throws std::invalid_argument as the constructor for a bad force (the plant is unchanged).
+  void restart(std::uint64_t seed, const std::vector<ExternalForce>& contacts);
+
   /// Advances until time() >= t_end, appending samples. Cost: (t_end - time()) of simulation.
   void run(double t_end, std::vector<SensorFrame>* sensors, std::vector<TruthFrame>* truth);
 

@@ -173,6 +173,11 @@ struct SweepResult {
   double cpu_seconds = 0.0;        ///< process CPU time of the trial loop
   /// Dynamic mode: simulated seconds (settle to the end of the hold) per CPU second; 0 in static.
   double realtime_factor = 0.0;
+  /// Dynamic mode: seconds the plants actually simulated (a job settles one plant per named
+  /// posture and restarts it for each trial on it; a random posture settles its own), and those
+  /// per CPU second.
+  double plant_seconds = 0.0;
+  double plant_realtime_factor = 0.0;
   /// Per worker thread: the trials it ran and its own CPU time (CLOCK_THREAD_CPUTIME_ID). With
   /// free cores each worker's CPU time is close to the wall time; one far below says it waited.
   std::vector<int> worker_trials;
