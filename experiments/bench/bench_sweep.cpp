@@ -10,9 +10,12 @@
 //  - BM_SweepJobs: the pair sweep with --jobs 1 and then --jobs 2: speedup = wall time of one job
 //    over that of two (goal 1.8 on 2 free cores; meaningless on a loaded machine), cpu_ratio =
 //    CPU time of two jobs over one (about 1 when nothing is shared: no lock, allocator or output
-//    contention), and each worker's share of the trials and its CPU time against the wall time.
+//    contention), cpu_speedup = one job's CPU time over the busiest worker's of two (the speedup
+//    with a free core per worker), and each worker's share of the trials and its CPU time against
+//    the wall time.
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -127,6 +130,11 @@ estimators:
     const proprio::SweepResult two = runText("jobs2", body, 2);
     state.counters["speedup"] = two.wall_seconds > 0 ? one.wall_seconds / two.wall_seconds : 0;
     state.counters["cpu_ratio"] = one.cpu_seconds > 0 ? two.cpu_seconds / one.cpu_seconds : 0;
+    // What the speedup would be with a free core per worker: one job's CPU time over the busiest
+    // worker's of two (the wall-time speedup tends to it on an idle machine).
+    double busiest = 0;
+    for (double c : two.worker_cpu_seconds) busiest = std::max(busiest, c);
+    state.counters["cpu_speedup"] = busiest > 0 ? one.cpu_seconds / busiest : 0;
     for (size_t j = 0; j < two.worker_trials.size(); ++j) {
       state.counters["w" + std::to_string(j) + "_trials"] = two.worker_trials[j];
       state.counters["w" + std::to_string(j) + "_cpu_over_wall"] =
