@@ -251,4 +251,62 @@ LineNearest MeshQuery::nearestToLine(const Eigen::Vector3d& p, const Eigen::Vect
   return v.best;
 }
 
+namespace {
+
+// The point of triangle abc nearest to p (Ericson, Real-Time Collision Detection, 5.1.5).
+Eigen::Vector3d closestOnTriangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
+                                  const Eigen::Vector3d& b, const Eigen::Vector3d& c) {
+  const Eigen::Vector3d ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+  if (d1 <= 0.0 && d2 <= 0.0) return a;
+  const Eigen::Vector3d bp = p - b;
+  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0.0 && d4 <= d3) return b;
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0) return a + (d1 / (d1 - d3)) * ab;
+  const Eigen::Vector3d cp = p - c;
+  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0.0 && d5 <= d6) return c;
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0) return a + (d2 / (d2 - d6)) * ac;
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0)
+    return b + ((d4 - d3) / ((d4 - d3) + (d5 - d6))) * (c - b);
+  const double denom = 1.0 / (va + vb + vc);
+  return a + ab * (vb * denom) + ac * (vc * denom);
+}
+
+}  // namespace
+
+PointNearest MeshQuery::nearestToPoint(const Eigen::Vector3d& p) const {
+  const Impl& m = *impl_;
+  PointNearest best;
+  best.distance = std::numeric_limits<double>::infinity();
+  for (size_t i = 0; i < m.triangles.size(); ++i) {
+    const Eigen::Vector3i& t = m.triangles[i];
+    if (m.normals[i].isZero()) continue;
+    const Eigen::Vector3d q =
+        closestOnTriangle(p, m.vertices[t[0]], m.vertices[t[1]], m.vertices[t[2]]);
+    const double dist = (q - p).norm();
+    if (dist < best.distance) {
+      best.valid = true;
+      best.p = q;
+      best.n = m.normals[i];
+      best.distance = dist;
+      best.triangle = static_cast<int>(i);
+    }
+  }
+  if (!best.valid) best.distance = 0.0;
+  return best;
+}
+
+bool MeshQuery::contains(const Eigen::Vector3d& p, std::vector<LineCrossing>* scratch) const {
+  static const Eigen::Vector3d d = Eigen::Vector3d(0.5377, 0.3012, 0.7873).normalized();
+  scratch->clear();
+  crossLine(p, d, scratch);
+  int ahead = 0;
+  for (const LineCrossing& c : *scratch) ahead += c.t > 0.0;
+  return ahead % 2 == 1;
+}
+
 }  // namespace proprio

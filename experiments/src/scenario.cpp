@@ -7,9 +7,11 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iomanip>
 #include <set>
 #include <sstream>
 
+#include "proprio/core/mesh_query.h"
 #include "proprio/solvers/registry.h"
 #include "scenario_yaml.h"
 
@@ -22,6 +24,12 @@ namespace {
 std::string num(double v) {
   std::ostringstream os;
   os << v;
+  return os.str();
+}
+
+std::string vec(const Eigen::Vector3d& v) {
+  std::ostringstream os;
+  os << std::setprecision(4) << "[" << v.x() << ", " << v.y() << ", " << v.z() << "]";
   return os.str();
 }
 
@@ -653,6 +661,60 @@ Scenario parseScenarioFile(const std::string& path) {
   return parseScenarioString(ss.str(), path, dir.string());
 }
 
+namespace {
+
+// Each contact's point must be where something can touch the robot: on its link's surface (within
+// kSurfaceTolerance of the link's mesh) and, at the scenario's posture, not inside another link's
+// cover. Skipped for a robot without any mesh (nothing to check against; point errors are then not
+// measured either).
+void checkContactPoints(const Scenario& sc, const RobotModel& robot) {
+  if (sc.contacts.empty()) return;
+  bool any_mesh = false;
+  for (const Body& b : robot.bodies) any_mesh = any_mesh || !b.mesh_B.empty();
+  if (!any_mesh) return;
+  Eigen::VectorXd q = Eigen::VectorXd::Zero(robot.dof());
+  for (const auto& [name, value] : sc.robot.posture)
+    q[robot.joints[robot.jointIndex(name)].coordinate] = value;
+  const std::vector<Eigen::Isometry3d> X_RB = robot.bodyPosesInRoot(q);
+  std::vector<LineCrossing> scratch;
+  for (size_t i = 0; i < sc.contacts.size(); ++i) {
+    const ScenarioContact& c = sc.contacts[i];
+    const std::string key = "contacts[" + std::to_string(i) + "].point";
+    const Frame& f = robot.frame(c.link);
+    const Body& body = robot.bodies[f.body];
+    const std::string which =
+        "link '" + c.link + "'" + (body.name == c.link ? "" : " (body '" + body.name + "')");
+    if (body.mesh_B.empty())
+      throw ScenarioError(sc.where(key) + ": " + which +
+                          " has no mesh: nothing can touch it (hint: put the contact on a link "
+                          "with a surface; `proprio inspect` lists each link's triangles)");
+    const Eigen::Vector3d p_B = f.X_BF * c.p_L;
+    const PointNearest near = MeshQuery(body.mesh_B).nearestToPoint(p_B);
+    if (near.distance > kSurfaceTolerance)
+      throw ScenarioError(sc.where(key) + ": " + vec(c.p_L) + " is " +
+                          num(std::round(near.distance * 1e4) / 10) + " mm from the surface of " +
+                          which + " (hint: its nearest surface point is " +
+                          vec(f.X_BF.inverse() * near.p) + " in the link frame, outward normal " +
+                          vec(f.X_BF.linear().transpose() * near.n) + ")");
+    // Just outside the surface, at the scenario's posture.
+    const Eigen::Vector3d p_R = X_RB[f.body] * (near.p + 1e-3 * near.n);
+    for (size_t b = 0; b < robot.bodies.size(); ++b) {
+      const TriangleMesh& m = robot.bodies[b].mesh_B;
+      if (static_cast<int>(b) == f.body || m.empty()) continue;
+      const Eigen::Vector3d p_b = X_RB[b].inverse() * p_R;
+      Eigen::AlignedBox3d box;
+      for (const auto& v : m.vertices) box.extend(v);
+      if (!box.contains(p_b) || !MeshQuery(m).contains(p_b, &scratch)) continue;
+      throw ScenarioError(sc.where(key) + ": " + vec(c.p_L) + " on " + which +
+                          " lies inside link '" + robot.bodies[b].name +
+                          "' at the scenario's posture: nothing can touch it there (hint: a point "
+                          "of the link's surface outside the other links' covers)");
+    }
+  }
+}
+
+}  // namespace
+
 void validateScenario(Scenario* scenario, const RobotModel& robot) {
   Scenario& sc = *scenario;
   const std::vector<std::string> links = frameNames(robot);
@@ -707,6 +769,7 @@ void validateScenario(Scenario* scenario, const RobotModel& robot) {
   }
   for (size_t i = 0; i < sc.contacts.size(); ++i)
     checkLink("contacts[" + std::to_string(i) + "].link", sc.contacts[i].link);
+  checkContactPoints(sc, robot);
   if (sc.robot.force_sensors.empty()) {
     for (const ForceSensorSpec& f : defaultForceSensors(robot, sc.robot.posture))
       sc.robot.force_sensors.push_back({f.name, f.frame});

@@ -501,16 +501,10 @@ class Worker {
   /// Not inside another body's cover (crossing parity along a fixed skew ray) and above the floor.
   bool exposed(int body, const Eigen::Vector3d& p_W) {
     if (p_W.z() < 0.005) return false;
-    static const Eigen::Vector3d d = Eigen::Vector3d(0.5377, 0.3012, 0.7873).normalized();
     for (size_t b = 0; b < poses_.size(); ++b) {
       if (static_cast<int>(b) == body || w_.queries[b].empty()) continue;
       const Eigen::Vector3d p_B = poses_[b].inverse() * p_W;
-      if (!w_.box_B[b].contains(p_B)) continue;
-      crossings_.clear();
-      w_.queries[b].crossLine(p_B, d, &crossings_);
-      int ahead = 0;
-      for (const auto& c : crossings_) ahead += c.t > 0.0;
-      if (ahead % 2 == 1) return false;
+      if (w_.box_B[b].contains(p_B) && w_.queries[b].contains(p_B, &crossings_)) return false;
     }
     return true;
   }

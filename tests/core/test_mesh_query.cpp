@@ -189,12 +189,57 @@ TEST(MeshQuery, RandomLinesMatchBruteForce) {
   EXPECT_GT(crossed, 30);
 }
 
+TEST(MeshQuery, NearestToPointOnCube) {
+  const MeshQuery q(cube(1.0));
+  const PointNearest face = q.nearestToPoint({2.0, 0.3, 0.1});
+  ASSERT_TRUE(face.valid);
+  EXPECT_NEAR(face.distance, 1.0, 1e-12);
+  EXPECT_NEAR((face.p - Eigen::Vector3d(1.0, 0.3, 0.1)).norm(), 0.0, 1e-12);
+  EXPECT_NEAR((face.n - Eigen::Vector3d::UnitX()).norm(), 0.0, 1e-12);
+  const PointNearest inside = q.nearestToPoint({0.2, -0.7, 0.1});
+  EXPECT_NEAR(inside.distance, 0.3, 1e-12);
+  EXPECT_NEAR((inside.p - Eigen::Vector3d(0.2, -1.0, 0.1)).norm(), 0.0, 1e-12);
+  const PointNearest corner = q.nearestToPoint({2.0, 3.0, -2.0});
+  EXPECT_NEAR((corner.p - Eigen::Vector3d(1.0, 1.0, -1.0)).norm(), 0.0, 1e-12);
+  EXPECT_NEAR(corner.distance, std::sqrt(1.0 + 4.0 + 1.0), 1e-12);
+  const PointNearest edge = q.nearestToPoint({2.0, 0.25, 2.0});
+  EXPECT_NEAR((edge.p - Eigen::Vector3d(1.0, 0.25, 1.0)).norm(), 0.0, 1e-12);
+}
+
+// Inside or outside a sphere, against |p| < r away from the faceting (the facets lie within
+// r (1 - cos(pi / 24)) of the sphere).
+TEST(MeshQuery, ContainsMatchesTheSphere) {
+  const double r = 0.5;
+  const MeshQuery q(sphere(r, 24, 48));
+  std::vector<LineCrossing> scratch;
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-0.8, 0.8);
+  int inside = 0, outside = 0;
+  for (int i = 0; i < 2000; ++i) {
+    const Eigen::Vector3d p(u(rng), u(rng), u(rng));
+    if (std::abs(p.norm() - r) < 0.01) continue;
+    const bool in = p.norm() < r;
+    EXPECT_EQ(q.contains(p, &scratch), in) << p.transpose();
+    (in ? inside : outside) += 1;
+  }
+  EXPECT_GT(inside, 200);
+  EXPECT_GT(outside, 200);
+  const MeshQuery box(cube(1.0));
+  EXPECT_TRUE(box.contains({0.2, 0.3, -0.1}, &scratch));
+  EXPECT_FALSE(box.contains({1.5, 0.0, 0.0}, &scratch));
+  // Points whose ray passes through the cube's vertices' and edges' planes.
+  EXPECT_TRUE(box.contains({0.0, 0.0, 0.0}, &scratch));
+  EXPECT_FALSE(box.contains({-1.5, -1.5, -1.5}, &scratch));
+}
+
 TEST(MeshQuery, EmptyMeshAndBadIndices) {
   const MeshQuery empty;
   EXPECT_TRUE(empty.empty());
   std::vector<LineCrossing> out;
   EXPECT_EQ(empty.crossLine({0, 0, 0}, {1, 0, 0}, &out), 0);
   EXPECT_FALSE(empty.nearestToLine({0, 0, 0}, {1, 0, 0}).valid);
+  EXPECT_FALSE(empty.nearestToPoint({0, 0, 0}).valid);
+  EXPECT_FALSE(empty.contains({0, 0, 0}, &out));
   TriangleMesh bad = cube(1.0);
   bad.triangles[3] = Eigen::Vector3i(0, 1, 8);
   try {

@@ -36,6 +36,15 @@ struct LineNearest {
   int triangle = -1;
 };
 
+/// The mesh point nearest to a point.
+struct PointNearest {
+  bool valid = false;                           ///< false for an empty mesh
+  Eigen::Vector3d p = Eigen::Vector3d::Zero();  ///< nearest point on the mesh
+  Eigen::Vector3d n = Eigen::Vector3d::Zero();  ///< outward unit normal of its triangle
+  double distance = 0.0;                        ///< |p - query point|
+  int triangle = -1;
+};
+
 /// An immutable query structure over one mesh. Copyable handles are not provided; move only.
 class MeshQuery {
  public:
@@ -66,6 +75,16 @@ class MeshQuery {
   /// hierarchy (oriented-box bounding spheres as lower bounds, exact line-triangle distances at
   /// the leaves). Cost: O(log n) typically, O(n) worst case. No allocation.
   LineNearest nearestToLine(const Eigen::Vector3d& p, const Eigen::Vector3d& d) const;
+
+  /// The mesh point nearest to the point p, over every triangle (a set-up query: O(n) in the
+  /// triangle count, no allocation). An empty mesh gives `valid` false.
+  PointNearest nearestToPoint(const Eigen::Vector3d& p) const;
+
+  /// Whether p lies inside the closed mesh: the parity of the crossings ahead of p along a fixed
+  /// skew ray (one that no axis-aligned or symmetric mesh feature lies along). `scratch` holds the
+  /// crossings (cleared first; reserve it once for an allocation-free loop). False for an empty
+  /// mesh; a point on the surface itself may go either way.
+  bool contains(const Eigen::Vector3d& p, std::vector<LineCrossing>* scratch) const;
 
  private:
   struct Impl;

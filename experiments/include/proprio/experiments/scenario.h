@@ -194,9 +194,16 @@ Scenario parseScenarioString(const std::string& yaml, const std::string& file,
 /// @throws ScenarioError as parseScenarioString(), or when the file cannot be read.
 Scenario parseScenarioFile(const std::string& path);
 
+/// How far (m) a contact's point may lie from its link's mesh: the meshes' own faceting error is
+/// well under it, and a point farther off would make its point error meaningless.
+inline constexpr double kSurfaceTolerance = 0.005;
+
 /// Checks every name of the scenario against the robot: posture and friction joints (moving, not
 /// mimic, posture within limits), contact links, force-sensor links, the IMU link; fills the
-/// defaults of `robot.force_sensors` and `robot.imu_link` (imu_link, else the root link).
+/// defaults of `robot.force_sensors` and `robot.imu_link` (imu_link, else the root link). Checks
+/// that each contact's point is where the world can touch the robot: within kSurfaceTolerance of
+/// its link's mesh (the message gives the nearest surface point) and, at the scenario's posture,
+/// not inside another link's cover (skipped for a robot without meshes).
 /// @throws ScenarioError naming the file, line and key, with the nearest valid name as a hint.
 void validateScenario(Scenario* scenario, const RobotModel& robot);
 
