@@ -690,6 +690,10 @@ void checkContactPoints(const Scenario& sc, const RobotModel& robot) {
                           "with a surface; `proprio inspect` lists each link's triangles)");
     const Eigen::Vector3d p_B = f.X_BF * c.p_L;
     const PointNearest near = MeshQuery(body.mesh_B).nearestToPoint(p_B);
+    // Not valid: no finite distance (a point so far off that the arithmetic overflows).
+    if (!near.valid)
+      throw ScenarioError(sc.where(key) + ": " + vec(c.p_L) + " is far from the surface of " +
+                          which + " (hint: a point on the link's mesh, in the link frame, m)");
     if (near.distance > kSurfaceTolerance)
       throw ScenarioError(sc.where(key) + ": " + vec(c.p_L) + " is " +
                           num(std::round(near.distance * 1e4) / 10) + " mm from the surface of " +

@@ -250,6 +250,10 @@ TEST(Scenario, RefusesAContactPointOffItsLinksSurfaceWithTheNearestOne) {
   EXPECT_LT((hint - Eigen::Vector3d(0, -0.09, -0.08)).norm(), 0.09) << msg;
   EXPECT_EQ(refusalOn(edit("point: [0, -0.03, -0.08]", "point: " + pointText(hint)), meshedRobot()),
             "");
+  // So far off that the distance overflows: still refused, not accepted.
+  const std::string far =
+      refusalOn(edit("point: [0, -0.03, -0.08]", "point: [1e300, 0, 0]"), meshedRobot());
+  EXPECT_NE(far.find("is far from the surface of link 'r_elbow_link'"), std::string::npos) << far;
   // The points the file had are on the surface.
   EXPECT_EQ(refusalOn(kGood, meshedRobot()), "");
 }

@@ -11,12 +11,10 @@
 #include "proprio/experiments/scenario.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  static const proprio::RobotModel robot = [] {
-    proprio::LoadOptions options;
-    options.load_meshes = false;
-    return proprio::loadUrdf(
-        std::string(PROPRIO_MODELS_DIR) + "/proprio_humanoid/urdf/proprio_humanoid.urdf", options);
-  }();
+  // With its meshes: the contact-point checks (distance to the link's surface, inside another
+  // link's cover) run on every input that names a contact.
+  static const proprio::RobotModel robot = proprio::loadUrdf(
+      std::string(PROPRIO_MODELS_DIR) + "/proprio_humanoid/urdf/proprio_humanoid.urdf");
   const std::string yaml(reinterpret_cast<const char*>(data), size);
   try {
     proprio::Scenario s = proprio::parseScenarioString(yaml, "fuzz.yaml", PROPRIO_FUZZ_FIXTURES);

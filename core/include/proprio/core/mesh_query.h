@@ -77,7 +77,8 @@ class MeshQuery {
   LineNearest nearestToLine(const Eigen::Vector3d& p, const Eigen::Vector3d& d) const;
 
   /// The mesh point nearest to the point p, over every triangle (a set-up query: O(n) in the
-  /// triangle count, no allocation). An empty mesh gives `valid` false.
+  /// triangle count, no allocation). An empty mesh, or a point so far off that no distance is
+  /// finite, gives `valid` false.
   PointNearest nearestToPoint(const Eigen::Vector3d& p) const;
 
   /// Whether p lies inside the closed mesh: the parity of the crossings ahead of p along a fixed
