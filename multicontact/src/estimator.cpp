@@ -39,6 +39,14 @@ constexpr int kMaxWrench = 6 * kMaxContacts;
 // A new contact matches a contact that ended on the previous sample when it is on the same body
 // within this distance (it keeps that contact's id).
 constexpr double kRematchDistance = 0.05;
+// A contact that comes back where a reported contact was just pruned (the candidate kept from
+// that pruning, Impl::weak) is reported only once it has been solved above the detection
+// threshold on this many consecutive samples (or ObserverConfig::debounce, when longer): a
+// hysteresis. While a contact's true force falls through the threshold its estimate straddles
+// it: the contacts left after the pruning absorb part of its wrench, and what they cannot explain
+// regrows it for a sample or two (measured on the own robot, noise-free: runs of one or two
+// samples at 7-14 N against a 5.9 N threshold, the true force 1.3-3.4 N).
+constexpr int kReturnDebounce = 3;
 
 using Clock = std::chrono::steady_clock;
 using MatW = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxWrench, kMaxWrench>;
@@ -71,6 +79,9 @@ struct Track {
   // Consecutive samples it was solved above the detection threshold, this one included. A new
   // contact is reported (and gets an id) from its ObserverConfig::debounce-th sample on.
   int age = 0;
+  // It continues a reported contact that was pruned (kReturnDebounce), through the weak
+  // candidates kept since and the unreported contacts they regrew.
+  bool returning = false;
 };
 
 // What the estimator knows about problem slot k beyond the problem's own data.
@@ -82,7 +93,8 @@ struct SlotInfo {
   bool shared = false;
   // New on a leaf below the contact with this id (kept beside it): its id when that one is gone.
   int heir_of = -1;
-  int age = 0;  // its track's (Track::age), 0 when new this sample
+  int age = 0;             // its track's (Track::age), 0 when new this sample
+  bool returning = false;  // Track::returning
   // The guess (the fallback when the solver fails), in W.
   Eigen::Vector3d p_W = Eigen::Vector3d::Zero();
   Eigen::Vector3d n_W = Eigen::Vector3d::UnitZ();
@@ -688,6 +700,7 @@ void MultiContactEstimator::Impl::keepWeak(int k) {
   t.n_B = slot.R_WL.transpose() * slot.R_WChart.col(2);
   t.f_W = prob.force(x(), k);
   t.solved = true;
+  t.returning = info[k].id >= 0 || info[k].returning;
 }
 
 bool MultiContactEstimator::Impl::notIdentifiable(int k) const {
@@ -785,7 +798,8 @@ void MultiContactEstimator::Impl::report(bool solved) {
       if (t.id < 0 || taken || t.body != prob.contact(k).body) continue;
       if ((obs.bodyPose(t.body) * t.p_B - p_W).norm() < kRematchDistance) info[k].id = t.id;
     }
-    if (info[k].id < 0 && info[k].age + 1 >= debounce) info[k].id = next_id++;
+    const int needed = info[k].returning ? std::max(debounce, kReturnDebounce) : debounce;
+    if (info[k].id < 0 && info[k].age + 1 >= needed) info[k].id = next_id++;
   }
 
   // Groups of non-identifiable slots: the transitive closure of inGroup() (union-find), each
@@ -819,6 +833,7 @@ void MultiContactEstimator::Impl::report(bool solved) {
     t.f_W = f_W;
     t.solved = solved;
     t.age = info[k].age + 1;
+    t.returning = info[k].id < 0 && info[k].returning;
 
     const bool identifiable = !notIdentifiable(k);
     // A group of non-identifiable slots is reported once, with its first slot, under the id of
@@ -919,6 +934,7 @@ const MultiEstimate& MultiContactEstimator::update(const Estimate& single) {
     if (!t.solved) continue;
     const int k = m.addSlot(t.body, t.id);
     m.info[k].age = t.age;
+    m.info[k].returning = t.returning;
     const ContactSlot& slot = m.prob.contact(k);
     m.info[k].p_W = slot.p_WLo + slot.R_WL * t.p_B;
     m.info[k].n_W = slot.R_WL * t.n_B;
@@ -947,6 +963,7 @@ const MultiEstimate& MultiContactEstimator::update(const Estimate& single) {
     if (!behind_a_leaf || covered) continue;
     const int k = m.addSlot(t.body, -1);
     if (k < 0) break;
+    m.info[k].returning = t.returning;
     const ContactSlot& slot = m.prob.contact(k);
     m.info[k].p_W = slot.p_WLo + slot.R_WL * t.p_B;
     m.info[k].n_W = slot.R_WL * t.n_B;
@@ -956,8 +973,10 @@ const MultiEstimate& MultiContactEstimator::update(const Estimate& single) {
   int persisted = m.prob.numContacts();
   for (int i = 0; i < m.num_previous; ++i) {
     if (m.previous[i].solved) continue;
-    if (const int k = m.addSlot(m.previous[i].body, m.previous[i].id); k >= 0)
+    if (const int k = m.addSlot(m.previous[i].body, m.previous[i].id); k >= 0) {
       m.info[k].age = m.previous[i].age;
+      m.info[k].returning = m.previous[i].returning;
+    }
   }
   for (int i = 0; i < leaves; ++i) {
     const int leaf = m.leaf_bodies[i];

@@ -455,6 +455,11 @@ TEST(MultiContactSim, ArrivalsAndDepartures) {
   }
   std::printf("count right on %d of %d samples away from the crossings\n", agree, away);
   EXPECT_EQ(agree, away);
+  // Near the crossings too, the count steps once per crossing: a departing contact whose estimate
+  // straddles the threshold does not come back for a sample (the return hysteresis).
+  int changes = 0;
+  for (int i = 1; i < n; ++i) changes += count[i] != count[i - 1];
+  EXPECT_EQ(changes, static_cast<int>(crossings.size()));
 }
 
 // Two pushes on one link: not separable from joint torques. Reported as one contact on that link,
