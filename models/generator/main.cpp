@@ -36,7 +36,11 @@ constexpr double kTotalMass = 40.0;
 // Meshes
 
 struct Mesh {
-  std::vector<Vec3> vertices;
+  /// Stored as the STL stores them (float), so that the mass properties and the normals are those
+  /// of the file's own vertices. (A Vec3 of values cast to float is not enough: gcc 12's SLP
+  /// vectorizer at -O2 dropped that round trip, and the output then depended on the optimisation
+  /// level.)
+  std::vector<Eigen::Vector3f> vertices;
   std::vector<std::array<int, 3>> triangles;
 };
 
@@ -130,9 +134,7 @@ Mesh build(const Shape& s) {
   Mesh m;
   auto add = [&](double u, double v, double w) {
     const Vec3 p = s.center + s.rotation * Vec3(u, v, w);
-    // Round to the precision the STL stores, so that mass properties match the file exactly.
-    m.vertices.emplace_back(static_cast<float>(p.x()), static_cast<float>(p.y()),
-                            static_cast<float>(p.z()));
+    m.vertices.push_back(p.cast<float>());
     return static_cast<int>(m.vertices.size()) - 1;
   };
   const double ec = 2.0 / s.pc;
@@ -237,9 +239,9 @@ MassProperties massProperties(const Mesh& m) {
     g2 = f2 + w2 * (f1 + w2);
   };
   for (const auto& t : m.triangles) {
-    const Vec3& p0 = m.vertices[t[0]];
-    const Vec3& p1 = m.vertices[t[1]];
-    const Vec3& p2 = m.vertices[t[2]];
+    const Vec3 p0 = m.vertices[t[0]].cast<double>();
+    const Vec3 p1 = m.vertices[t[1]].cast<double>();
+    const Vec3 p2 = m.vertices[t[2]].cast<double>();
     const Vec3 d = (p1 - p0).cross(p2 - p0);
     double f1x, f2x, f3x, g0x, g1x, g2x, f1y, f2y, f3y, g0y, g1y, g2y, f1z, f2z, f3z, g0z, g1z, g2z;
     sub(p0.x(), p1.x(), p2.x(), f1x, f2x, f3x, g0x, g1x, g2x);
@@ -309,9 +311,9 @@ std::string stl(const std::string& link, const Mesh& m) {
   out += header;
   putU32(out, static_cast<std::uint32_t>(m.triangles.size()));
   for (const auto& t : m.triangles) {
-    const Vec3& p0 = m.vertices[t[0]];
-    const Vec3& p1 = m.vertices[t[1]];
-    const Vec3& p2 = m.vertices[t[2]];
+    const Vec3 p0 = m.vertices[t[0]].cast<double>();
+    const Vec3 p1 = m.vertices[t[1]].cast<double>();
+    const Vec3 p2 = m.vertices[t[2]].cast<double>();
     const Vec3 normal = (p1 - p0).cross(p2 - p0).normalized();
     for (int k = 0; k < 3; ++k) putF32(out, static_cast<float>(normal[k]));
     for (const Vec3* p : {&p0, &p1, &p2}) {
