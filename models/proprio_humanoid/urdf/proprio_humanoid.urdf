@@ -7,9 +7,9 @@
   </material>
   <link name="base_link">
     <inertial>
-      <origin xyz="0 0 -0.005000000465863349" rpy="0 0 0"/>
+      <origin xyz="0 0 -0.005000000465750971" rpy="0 0 0"/>
       <mass value="5"/>
-      <inertia ixx="0.02532140002913744" ixy="0" ixz="0" iyy="0.01496813862043482" iyz="0" izz="0.02816333608627527"/>
+      <inertia ixx="0.0253213999896274" ixy="0" ixz="0" iyy="0.014968138610059087" iyz="0" izz="0.028163335938865636"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -28,9 +28,9 @@
   <link name="imu_link"/>
   <link name="chest_yaw_link">
     <inertial>
-      <origin xyz="0 0 0.002500000300929453" rpy="0 0 0"/>
+      <origin xyz="0 0 0.0025000003005039837" rpy="0 0 0"/>
       <mass value="0.3"/>
-      <inertia ixx="0.0003285024288529289" ixy="0" ixz="0" iyy="0.00032850242905818573" iyz="0" izz="0.0005194287214760789"/>
+      <inertia ixx="0.0003285024271713642" ixy="0" ixz="0" iyy="0.0003285024271713644" iyz="0" izz="0.0005194287165292965"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -50,7 +50,7 @@
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <mass value="0.4"/>
-      <inertia ixx="0.0008798426573146375" ixy="0" ixz="0" iyy="0.00031435800372242606" iyz="0" izz="0.0008798426553727847"/>
+      <inertia ixx="0.000879842648191993" ixy="0" ixz="0" iyy="0.00031435800170701413" iyz="0" izz="0.000879842648191993"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -68,9 +68,9 @@
   </link>
   <link name="torso_link">
     <inertial>
-      <origin xyz="-0.004999999996839833 0 0.21310123751502844" rpy="0 0 0"/>
+      <origin xyz="-0.004999999861357994 0 0.21310123755465768" rpy="0 0 0"/>
       <mass value="8.1"/>
-      <inertia ixx="0.08853573100824981" ixy="3.514017276296555e-07" ixz="0" iyy="0.0799015623954388" iyz="0" izz="0.045292476330444295"/>
+      <inertia ixx="0.08853573086548734" ixy="3.514013903254627e-07" ixz="0" iyy="0.07990156237149551" iyz="0" izz="0.04529247629954082"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -88,9 +88,9 @@
   </link>
   <link name="neck_yaw_link">
     <inertial>
-      <origin xyz="0 0 0.009999999707799532" rpy="0 0 0"/>
+      <origin xyz="0 0 0.009999999708662692" rpy="0 0 0"/>
       <mass value="0.15"/>
-      <inertia ixx="0.0001194465455170912" ixy="0" ixz="0" iyy="0.00011944654550912238" iyz="0" izz="8.931889481989863e-05"/>
+      <inertia ixx="0.00011944654569602479" ixy="0" ixz="0" iyy="0.00011944654569602482" iyz="0" izz="8.931889514704663e-05"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -108,9 +108,9 @@
   </link>
   <link name="head_link">
     <inertial>
-      <origin xyz="0.010000000003773895 0 0.08499999993501985" rpy="0 0 0"/>
+      <origin xyz="0.00999999988635481 0 0.08499999993200147" rpy="0 0 0"/>
       <mass value="1.85"/>
-      <inertia ixx="0.0068176056658012275" ixy="0" ixz="0" iyy="0.007841960541423028" iyz="0" izz="0.006019304371339853"/>
+      <inertia ixx="0.006817605677311695" ixy="0" ixz="0" iyy="0.007841960533651927" iyz="0" izz="0.0060193043550932504"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -128,9 +128,9 @@
   </link>
   <link name="r_shoulder_pitch_link">
     <inertial>
-      <origin xyz="0 0.062499999935878896 0" rpy="0 0 0"/>
+      <origin xyz="0 0.06249999984966733 0" rpy="0 0 0"/>
       <mass value="0.35"/>
-      <inertia ixx="0.00020006362576616805" ixy="0" ixz="0" iyy="0.0002946173220732375" iyz="0" izz="0.00020006362323164218"/>
+      <inertia ixx="0.0002000636268688473" ixy="0" ixz="0" iyy="0.0002946173292796051" iyz="0" izz="0.0002000636268688473"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -150,7 +150,7 @@
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <mass value="0.35"/>
-      <inertia ixx="0.00026017411369907756" ixy="0" ixz="0" iyy="0.00039058652064214046" iyz="0" izz="0.00035079518389219606"/>
+      <inertia ixx="0.00026017411602664967" ixy="0" ixz="0" iyy="0.0003905865251871744" iyz="0" izz="0.00035079519284990856"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -168,9 +168,9 @@
   </link>
   <link name="r_shoulder_yaw_link">
     <inertial>
-      <origin xyz="0 0 -0.0901996582921734" rpy="0 0 0"/>
+      <origin xyz="0 0 -0.09019965813399776" rpy="0 0 0"/>
       <mass value="1.1"/>
-      <inertia ixx="0.003841183645740926" ixy="2.4945969266367633e-08" ixz="0" iyy="0.003901925399144189" iyz="0" izz="0.0007389215597449204"/>
+      <inertia ixx="0.0038411836616323225" ixy="2.4945901557836165e-08" ixz="0" iyy="0.003901925412636912" iyz="0" izz="0.0007389215620723807"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -188,9 +188,9 @@
   </link>
   <link name="r_elbow_link">
     <inertial>
-      <origin xyz="0 0 -0.044621425710099326" rpy="0 0 0"/>
+      <origin xyz="0 0 -0.04462142550457386" rpy="0 0 0"/>
       <mass value="0.8"/>
-      <inertia ixx="0.0015921395272529973" ixy="-2.2626563141427716e-09" ixz="0" iyy="0.0016168612390159906" iyz="0" izz="0.00041100936223543267"/>
+      <inertia ixx="0.0015921395270115642" ixy="-2.262662823717302e-09" ixz="0" iyy="0.0016168612419364542" iyz="0" izz="0.00041100936447401276"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -208,9 +208,9 @@
   </link>
   <link name="r_forearm_link">
     <inertial>
-      <origin xyz="0 0 -0.04310833352551361" rpy="0 0 0"/>
+      <origin xyz="0 0 -0.04310833354257305" rpy="0 0 0"/>
       <mass value="0.45"/>
-      <inertia ixx="0.0005440911319976396" ixy="-1.2401315424163525e-09" ixz="0" iyy="0.0005558609815973596" iyz="0" izz="0.00016645190979897034"/>
+      <inertia ixx="0.000544091133832431" ixy="-1.240133522137565e-09" ixz="0" iyy="0.0005558609832114182" iyz="0" izz="0.0001664519089578112"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -230,7 +230,7 @@
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <mass value="0.15"/>
-      <inertia ixx="4.5473710076327323e-05" ixy="0" ixz="0" iyy="4.9085273219632745e-05" iyz="0" izz="4.882298355349687e-05"/>
+      <inertia ixx="4.5473709649611586e-05" ixy="0" ixz="0" iyy="4.908527337271159e-05" iyz="0" izz="4.8822983622255696e-05"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -248,9 +248,9 @@
   </link>
   <link name="r_hand_link">
     <inertial>
-      <origin xyz="0 0 -0.05499999980932645" rpy="0 0 0"/>
+      <origin xyz="0 0 -0.05499999981405379" rpy="0 0 0"/>
       <mass value="0.42"/>
-      <inertia ixx="0.0002649445653445838" ixy="0" ixz="0" iyy="0.0004143343905768508" iyz="0" izz="0.00021525353139507418"/>
+      <inertia ixx="0.0002649445630421269" ixy="0" ixz="0" iyy="0.00041433439035024907" iyz="0" izz="0.00021525353195088587"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -268,9 +268,9 @@
   </link>
   <link name="r_thumb_link">
     <inertial>
-      <origin xyz="0.013250000050806772 0 -0.022949673203735515" rpy="0 0 0"/>
+      <origin xyz="0.013250000095260926 0 -0.022949673149899288" rpy="0 0 0"/>
       <mass value="0.08"/>
-      <inertia ixx="1.8201202820028534e-05" ixy="0" ixz="7.158122182861773e-06" iyy="2.187045043600307e-05" iyz="0" izz="9.935715389468825e-06"/>
+      <inertia ixx="1.8201202784183902e-05" ixy="0" ixz="7.158122137866503e-06" iyy="2.187045045182232e-05" iyz="0" izz="9.93571539676132e-06"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -288,9 +288,9 @@
   </link>
   <link name="r_finger_link">
     <inertial>
-      <origin xyz="0 0 -0.03300000029191594" rpy="0 0 0"/>
+      <origin xyz="0 0 -0.033000000292616356" rpy="0 0 0"/>
       <mass value="0.15"/>
-      <inertia ixx="5.0934807925481085e-05" ixy="0" ixz="0" iyy="9.580017700776593e-05" iyz="0" izz="5.608171133001002e-05"/>
+      <inertia ixx="5.093480743005039e-05" ixy="0" ixz="0" iyy="9.580017667602018e-05" iyz="0" izz="5.6081711690772735e-05"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -308,9 +308,9 @@
   </link>
   <link name="l_shoulder_pitch_link">
     <inertial>
-      <origin xyz="0 -0.062499999949402814 0" rpy="0 0 0"/>
+      <origin xyz="0 -0.06249999984966736 0" rpy="0 0 0"/>
       <mass value="0.35"/>
-      <inertia ixx="0.00020006362521568215" ixy="0" ixz="0" iyy="0.0002946173227995692" iyz="-2.9929272192152006e-13" izz="0.0002000636231683829"/>
+      <inertia ixx="0.0002000636268688457" ixy="0" ixz="0" iyy="0.00029461732927960494" iyz="0" izz="0.00020006362686884538"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -330,7 +330,7 @@
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <mass value="0.35"/>
-      <inertia ixx="0.00026017411369907756" ixy="0" ixz="0" iyy="0.00039058652064214046" iyz="0" izz="0.00035079518389219606"/>
+      <inertia ixx="0.00026017411602664967" ixy="0" ixz="0" iyy="0.0003905865251871744" iyz="0" izz="0.00035079519284990856"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -348,9 +348,9 @@
   </link>
   <link name="l_shoulder_yaw_link">
     <inertial>
-      <origin xyz="0 0 -0.0901996582921734" rpy="0 0 0"/>
+      <origin xyz="0 0 -0.09019965813399776" rpy="0 0 0"/>
       <mass value="1.1"/>
-      <inertia ixx="0.003841183645740926" ixy="2.4945969266367633e-08" ixz="0" iyy="0.003901925399144189" iyz="0" izz="0.0007389215597449204"/>
+      <inertia ixx="0.0038411836616323225" ixy="2.4945901557836165e-08" ixz="0" iyy="0.003901925412636912" iyz="0" izz="0.0007389215620723807"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -368,9 +368,9 @@
   </link>
   <link name="l_elbow_link">
     <inertial>
-      <origin xyz="0 0 -0.044621425710099326" rpy="0 0 0"/>
+      <origin xyz="0 0 -0.04462142550457386" rpy="0 0 0"/>
       <mass value="0.8"/>
-      <inertia ixx="0.0015921395272529973" ixy="-2.2626563141427716e-09" ixz="0" iyy="0.0016168612390159906" iyz="0" izz="0.00041100936223543267"/>
+      <inertia ixx="0.0015921395270115642" ixy="-2.262662823717302e-09" ixz="0" iyy="0.0016168612419364542" iyz="0" izz="0.00041100936447401276"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -388,9 +388,9 @@
   </link>
   <link name="l_forearm_link">
     <inertial>
-      <origin xyz="0 0 -0.04310833352551361" rpy="0 0 0"/>
+      <origin xyz="0 0 -0.04310833354257305" rpy="0 0 0"/>
       <mass value="0.45"/>
-      <inertia ixx="0.0005440911319976396" ixy="-1.2401315424163525e-09" ixz="0" iyy="0.0005558609815973596" iyz="0" izz="0.00016645190979897034"/>
+      <inertia ixx="0.000544091133832431" ixy="-1.240133522137565e-09" ixz="0" iyy="0.0005558609832114182" iyz="0" izz="0.0001664519089578112"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -410,7 +410,7 @@
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <mass value="0.15"/>
-      <inertia ixx="4.5473710076327323e-05" ixy="0" ixz="0" iyy="4.9085273219632745e-05" iyz="0" izz="4.882298355349687e-05"/>
+      <inertia ixx="4.5473709649611586e-05" ixy="0" ixz="0" iyy="4.908527337271159e-05" iyz="0" izz="4.8822983622255696e-05"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -428,9 +428,9 @@
   </link>
   <link name="l_hand_link">
     <inertial>
-      <origin xyz="0 0 -0.05499999980932645" rpy="0 0 0"/>
+      <origin xyz="0 0 -0.05499999981405379" rpy="0 0 0"/>
       <mass value="0.42"/>
-      <inertia ixx="0.0002649445653445838" ixy="0" ixz="0" iyy="0.0004143343905768508" iyz="0" izz="0.00021525353139507418"/>
+      <inertia ixx="0.0002649445630421269" ixy="0" ixz="0" iyy="0.00041433439035024907" iyz="0" izz="0.00021525353195088587"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -448,9 +448,9 @@
   </link>
   <link name="l_thumb_link">
     <inertial>
-      <origin xyz="0.013250000050806772 0 -0.022949673203735515" rpy="0 0 0"/>
+      <origin xyz="0.013250000095260926 0 -0.022949673149899288" rpy="0 0 0"/>
       <mass value="0.08"/>
-      <inertia ixx="1.8201202820028534e-05" ixy="0" ixz="7.158122182861773e-06" iyy="2.187045043600307e-05" iyz="0" izz="9.935715389468825e-06"/>
+      <inertia ixx="1.8201202784183902e-05" ixy="0" ixz="7.158122137866503e-06" iyy="2.187045045182232e-05" iyz="0" izz="9.93571539676132e-06"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -468,9 +468,9 @@
   </link>
   <link name="l_finger_link">
     <inertial>
-      <origin xyz="0 0 -0.03300000029191594" rpy="0 0 0"/>
+      <origin xyz="0 0 -0.033000000292616356" rpy="0 0 0"/>
       <mass value="0.15"/>
-      <inertia ixx="5.0934807925481085e-05" ixy="0" ixz="0" iyy="9.580017700776593e-05" iyz="0" izz="5.608171133001002e-05"/>
+      <inertia ixx="5.093480743005039e-05" ixy="0" ixz="0" iyy="9.580017667602018e-05" iyz="0" izz="5.6081711690772735e-05"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -488,9 +488,9 @@
   </link>
   <link name="r_hip_yaw_link">
     <inertial>
-      <origin xyz="0 0 -0.012499999923529325" rpy="0 0 0"/>
+      <origin xyz="0 0 -0.012499999923803188" rpy="0 0 0"/>
       <mass value="0.45"/>
-      <inertia ixx="0.0002572246597683576" ixy="0" ixz="0" iyy="0.00025722465970376207" iyz="0" izz="0.000378793698763999"/>
+      <inertia ixx="0.0002572246619794465" ixy="0" ixz="0" iyy="0.0002572246619794465" iyz="0" izz="0.0003787937035704392"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -510,7 +510,7 @@
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <mass value="0.6"/>
-      <inertia ixx="0.00046903357456382826" ixy="0" ixz="0" iyy="0.0009636238239890294" iyz="0" izz="0.0009636238208606244"/>
+      <inertia ixx="0.00046903357626409373" ixy="0" ixz="0" iyy="0.0009636238114299636" iyz="0" izz="0.0009636238114299638"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -528,9 +528,9 @@
   </link>
   <link name="r_thigh_link">
     <inertial>
-      <origin xyz="0 0 -0.1357630490532731" rpy="0 0 0"/>
+      <origin xyz="0 0 -0.13576304876174727" rpy="0 0 0"/>
       <mass value="3.3"/>
-      <inertia ixx="0.02661578189978455" ixy="1.2985601610515488e-07" ixz="0" iyy="0.027015327280539216" iyz="0" izz="0.004514733244194696"/>
+      <inertia ixx="0.026615781873456805" ixy="1.2985600988332535e-07" ixz="0" iyy="0.027015327252449962" iyz="0" izz="0.004514733244121531"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -548,9 +548,9 @@
   </link>
   <link name="r_shin_link">
     <inertial>
-      <origin xyz="0 0 -0.12084954566138752" rpy="0 0 0"/>
+      <origin xyz="0 0 -0.12084954612065872" rpy="0 0 0"/>
       <mass value="2.1"/>
-      <inertia ixx="0.013435251268283079" ixy="1.026243964429598e-08" ixz="0" iyy="0.013543654259947939" iyz="0" izz="0.0017480767542460615"/>
+      <inertia ixx="0.013435251263610731" ixy="1.0262400922348693e-08" ixz="0" iyy="0.01354365425952528" iyz="0" izz="0.0017480767499996424"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -570,7 +570,7 @@
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <mass value="0.4"/>
-      <inertia ixx="0.00031181608737285274" ixy="0" ixz="0" iyy="0.0002247676583046699" iyz="0" izz="0.0003118160879949238"/>
+      <inertia ixx="0.0003118160822144223" ixy="0" ixz="0" iyy="0.0002247676601365497" iyz="0" izz="0.0003118160822144224"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -588,9 +588,9 @@
   </link>
   <link name="r_foot_link">
     <inertial>
-      <origin xyz="0.004999999999328937 0 -0.054655675011948186" rpy="0 0 0"/>
+      <origin xyz="0.004999999346303136 0 -0.05465567501196118" rpy="0 0 0"/>
       <mass value="1.2"/>
-      <inertia ixx="0.0011770713793601113" ixy="0" ixz="0" iyy="0.005110873828744293" iyz="0" izz="0.0057677429829626845"/>
+      <inertia ixx="0.0011770713823726704" ixy="0" ixz="0" iyy="0.005110873804629163" iyz="0" izz="0.005767742961729353"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -608,9 +608,9 @@
   </link>
   <link name="r_toe_link">
     <inertial>
-      <origin xyz="0.02799999998204809 0 -0.006268926902159106" rpy="0 0 0"/>
+      <origin xyz="0.027999999979562682 0 -0.006268926876769024" rpy="0 0 0"/>
       <mass value="0.2"/>
-      <inertia ixx="0.00014108366600169996" ixy="0" ixz="0" iyy="4.5128310015728894e-05" iyz="0" izz="0.00016739323244773413"/>
+      <inertia ixx="0.0001410836664990909" ixy="0" ixz="0" iyy="4.5128310020576585e-05" iyz="0" izz="0.00016739323290267097"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -630,9 +630,9 @@
   <link name="r_foot_ft_sensor"/>
   <link name="l_hip_yaw_link">
     <inertial>
-      <origin xyz="0 0 -0.012499999923529325" rpy="0 0 0"/>
+      <origin xyz="0 0 -0.012499999923803188" rpy="0 0 0"/>
       <mass value="0.45"/>
-      <inertia ixx="0.0002572246597683576" ixy="0" ixz="0" iyy="0.00025722465970376207" iyz="0" izz="0.000378793698763999"/>
+      <inertia ixx="0.0002572246619794465" ixy="0" ixz="0" iyy="0.0002572246619794465" iyz="0" izz="0.0003787937035704392"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -652,7 +652,7 @@
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <mass value="0.6"/>
-      <inertia ixx="0.00046903357456382826" ixy="0" ixz="0" iyy="0.0009636238239890294" iyz="0" izz="0.0009636238208606244"/>
+      <inertia ixx="0.00046903357626409373" ixy="0" ixz="0" iyy="0.0009636238114299636" iyz="0" izz="0.0009636238114299638"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -670,9 +670,9 @@
   </link>
   <link name="l_thigh_link">
     <inertial>
-      <origin xyz="0 0 -0.1357630490532731" rpy="0 0 0"/>
+      <origin xyz="0 0 -0.13576304876174727" rpy="0 0 0"/>
       <mass value="3.3"/>
-      <inertia ixx="0.02661578189978455" ixy="1.2985601610515488e-07" ixz="0" iyy="0.027015327280539216" iyz="0" izz="0.004514733244194696"/>
+      <inertia ixx="0.026615781873456805" ixy="1.2985600988332535e-07" ixz="0" iyy="0.027015327252449962" iyz="0" izz="0.004514733244121531"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -690,9 +690,9 @@
   </link>
   <link name="l_shin_link">
     <inertial>
-      <origin xyz="0 0 -0.12084954566138752" rpy="0 0 0"/>
+      <origin xyz="0 0 -0.12084954612065872" rpy="0 0 0"/>
       <mass value="2.1"/>
-      <inertia ixx="0.013435251268283079" ixy="1.026243964429598e-08" ixz="0" iyy="0.013543654259947939" iyz="0" izz="0.0017480767542460615"/>
+      <inertia ixx="0.013435251263610731" ixy="1.0262400922348693e-08" ixz="0" iyy="0.01354365425952528" iyz="0" izz="0.0017480767499996424"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -712,7 +712,7 @@
     <inertial>
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <mass value="0.4"/>
-      <inertia ixx="0.00031181608737285274" ixy="0" ixz="0" iyy="0.0002247676583046699" iyz="0" izz="0.0003118160879949238"/>
+      <inertia ixx="0.0003118160822144223" ixy="0" ixz="0" iyy="0.0002247676601365497" iyz="0" izz="0.0003118160822144224"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -730,9 +730,9 @@
   </link>
   <link name="l_foot_link">
     <inertial>
-      <origin xyz="0.004999999999328937 0 -0.054655675011948186" rpy="0 0 0"/>
+      <origin xyz="0.004999999346303136 0 -0.05465567501196118" rpy="0 0 0"/>
       <mass value="1.2"/>
-      <inertia ixx="0.0011770713793601113" ixy="0" ixz="0" iyy="0.005110873828744293" iyz="0" izz="0.0057677429829626845"/>
+      <inertia ixx="0.0011770713823726704" ixy="0" ixz="0" iyy="0.005110873804629163" iyz="0" izz="0.005767742961729353"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
@@ -750,9 +750,9 @@
   </link>
   <link name="l_toe_link">
     <inertial>
-      <origin xyz="0.02799999998204809 0 -0.006268926902159106" rpy="0 0 0"/>
+      <origin xyz="0.027999999979562682 0 -0.006268926876769024" rpy="0 0 0"/>
       <mass value="0.2"/>
-      <inertia ixx="0.00014108366600169996" ixy="0" ixz="0" iyy="4.5128310015728894e-05" iyz="0" izz="0.00016739323244773413"/>
+      <inertia ixx="0.0001410836664990909" ixy="0" ixz="0" iyy="4.5128310020576585e-05" iyz="0" izz="0.00016739323290267097"/>
     </inertial>
     <visual>
       <origin xyz="0 0 0" rpy="0 0 0"/>
