@@ -11,12 +11,6 @@
 #     reaches the soak through PROPRIO_SOAK_SECONDS and ctest labels it `soak_short`; the normal
 #     build keeps the full hour. Its checks are the same (no NaN, first vs last window, which
 #     shrink to 100 s), but for the RSS bound, which LeakSanitizer replaces under ASan.
-#   - one test left out here: ModelGenerator.OutputIsByteIdenticalToCommittedModel compares the
-#     generator's output bytes with the committed model, and instrumented code rounds the
-#     generator's float32 mesh arithmetic differently in the last digits (measured: a plain -O1
-#     build without sanitizers gives the same bytes as the sanitized one, -O2 the committed ones;
-#     -O2 with sanitizers differs too; the sanitized generator itself ran clean). The main suite
-#     runs it; the generator's other two tests run here.
 # Measured on the shared 2-core machine (load 5-10, so wall times are inflated; CPU is the figure):
 #   build from scratch (no ccache hits): 1389 s user + 174 s sys = 26 CPU-min (71 min wall at
 #   load 6-10); on an idle 2-core CI machine about 14 min.
@@ -46,6 +40,5 @@ export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:strict_string_checks=1:detec
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1:suppressions=$SUPP/ubsan.supp
 export LSAN_OPTIONS=suppressions=$SUPP/lsan.supp:print_suppressions=0
 # shellcheck disable=SC2086
-ctest --test-dir "$BUILD" --output-on-failure -j2 --timeout 1800 \
-  -E '^ModelGenerator\.OutputIsByteIdenticalToCommittedModel$' ${PROPRIO_ASAN_CTEST_ARGS:-}
+ctest --test-dir "$BUILD" --output-on-failure -j2 --timeout 1800 ${PROPRIO_ASAN_CTEST_ARGS:-}
 echo "sanitized: tests $(( $(date +%s) - built )) s, total $(( $(date +%s) - start )) s"
