@@ -806,7 +806,30 @@ mc::MultiContactConfig toMultiContactConfig(const Scenario& sc) {
   if (m.friction_cone) c.friction_cone = *m.friction_cone;
   if (m.mu) c.mu = *m.mu;
   if (m.regularization) c.regularization = *m.regularization;
-  if (m.torque_gain_error) c.torque_gain_error = *m.torque_gain_error;
+  if (m.torque_gain_error) {
+    c.torque_gain_error = *m.torque_gain_error;
+  } else {
+    // Without a bound of its own: two standard deviations of the gain error the scenario's
+    // sensors simulate (sensors.noise, its preset and a torque_gain_error override), 0 for exact
+    // sensors, so that a scenario with the realistic preset gets no phantom contacts from it.
+    NoiseConfig noise;
+    noise.preset = sc.sensors.noise == ScenarioSensors::Noise::kRealistic
+                       ? NoiseConfig::Preset::kRealistic
+                       : NoiseConfig::Preset::kNone;
+    if (auto it = sc.sensors.noise_overrides.find("torque_gain_error");
+        it != sc.sensors.noise_overrides.end())
+      noise.torque_gain_error = it->second;
+    const double bound = 2.0 * noise.figures().torque_gain_error;
+    if (bound < 1.0) {
+      c.torque_gain_error = bound;
+    } else if (sc.estimators.multi) {  // a run without the estimator never uses its config
+      throw ScenarioError(sc.where("sensors.noise.torque_gain_error") +
+                          ": the default of multicontact.torque_gain_error, two standard "
+                          "deviations of this gain error, is " +
+                          num(bound) +
+                          ", expected below 1 (hint: set multicontact.torque_gain_error)");
+    }
+  }
   if (m.max_iterations) c.solver.max_iterations = *m.max_iterations;
   if (m.tolerance) c.solver.tolerance = *m.tolerance;
   if (m.time_budget_ms) c.solver.time_budget_ms = *m.time_budget_ms;

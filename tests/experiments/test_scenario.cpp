@@ -406,6 +406,47 @@ multicontact:
   EXPECT_EQ(sc.multicontact.solver_options.at("ipopt").at("print_level"), "0");
 }
 
+// Without multicontact.torque_gain_error the bound is two standard deviations of the gain error
+// the sensors simulate: 0.1 for the realistic preset's 5 %, 0 for exact sensors, twice an
+// override; an explicit value (0 included) wins.
+TEST(Scenario, TorqueGainErrorBoundDefaultsToTwiceTheSimulatedGainError) {
+  EXPECT_DOUBLE_EQ(toMultiContactConfig(parse(kGood)).torque_gain_error, 0.1);
+  const std::string realistic = "noise: {preset: realistic, torque_noise: 0.05}";
+  EXPECT_DOUBLE_EQ(toMultiContactConfig(parse(edit(realistic, "noise: none"))).torque_gain_error,
+                   0.0);
+  EXPECT_DOUBLE_EQ(
+      toMultiContactConfig(parse(edit(realistic, "noise: {preset: none, torque_gain_error: 0.02}")))
+          .torque_gain_error,
+      0.04);
+  EXPECT_DOUBLE_EQ(
+      toMultiContactConfig(
+          parse(edit(realistic, "noise: {preset: realistic, torque_gain_error: 0.03}")))
+          .torque_gain_error,
+      0.06);
+  int line = 0;
+  EXPECT_DOUBLE_EQ(
+      toMultiContactConfig(parse(withTail("multicontact: {torque_gain_error: 0.03}\n", &line)))
+          .torque_gain_error,
+      0.03);
+  EXPECT_DOUBLE_EQ(
+      toMultiContactConfig(parse(withTail("multicontact: {torque_gain_error: 0}\n", &line)))
+          .torque_gain_error,
+      0.0);
+  // A default at or above 1 is refused, naming the noise key; set explicitly it is not needed.
+  const std::string huge = edit(realistic, "noise: {preset: realistic, torque_gain_error: 0.6}");
+  try {
+    toMultiContactConfig(parse(huge));
+    ADD_FAILURE() << "a gain error bound of 1.2 accepted";
+  } catch (const ScenarioError& e) {
+    EXPECT_NE(std::string(e.what()).find("sensors.noise.torque_gain_error"), std::string::npos)
+        << e.what();
+    EXPECT_NE(std::string(e.what()).find("1.2"), std::string::npos) << e.what();
+  }
+  std::string set = huge;
+  set += "multicontact: {torque_gain_error: 0.5}\n";
+  EXPECT_DOUBLE_EQ(toMultiContactConfig(parse(set)).torque_gain_error, 0.5);
+}
+
 TEST(Scenario, RefusesUnknownSolverWithTheRegisteredOnes) {
   int line = 0;
   const std::string msg = refusal(withTail("multicontact:\n  solver: ipopot\n", &line));

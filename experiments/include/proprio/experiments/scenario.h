@@ -136,7 +136,8 @@ struct ScenarioMultiContact {
   std::optional<double> mu;
   std::optional<std::string> direction;  ///< push | pull | either
   std::optional<double> regularization;  ///< rho, relative to the row weights
-  /// Relative bound on the motor torques' gain error (MultiContactConfig::torque_gain_error).
+  /// Relative bound on the motor torques' gain error (MultiContactConfig::torque_gain_error);
+  /// unset: from sensors.noise (toMultiContactConfig).
   std::optional<double> torque_gain_error;
   std::optional<int> max_iterations;
   std::optional<double> tolerance;
@@ -179,7 +180,9 @@ ObserverConfig toObserverConfig(const ScenarioObserver& observer, double rate);
 
 /// The multi-contact estimator's configuration. Without `multicontact.direction` the first
 /// variant's observer `selection` decides (push -> push, pull -> pull (the observer's default),
-/// nearest -> either).
+/// nearest -> either). Without `multicontact.torque_gain_error` the bound is two standard
+/// deviations of the gain error `sensors.noise` simulates (0.1 for the realistic preset, 0 for
+/// none). @throws ScenarioError when that default is 1 or more and the estimator runs.
 mc::MultiContactConfig toMultiContactConfig(const Scenario& scenario);
 
 /// Parses a scenario from YAML text. Relative paths are resolved against `base_dir`; messages
