@@ -5,7 +5,10 @@
 /// kinematic tree that carry excess torque, and distributes the residual over one point contact per
 /// branch leaf (plus the root body when the base rows are left unexplained) by solving the
 /// distribution problem (problem.h) with a pluggable Solver (solver.h). Contacts are tracked across
-/// samples with stable ids.
+/// samples with stable ids. A new contact is reported once it has been solved above the detection
+/// threshold on ObserverConfig::debounce consecutive samples; one that comes back where a reported
+/// contact was just pruned, on at least 3 (a hysteresis: a departing contact's estimate straddles
+/// the threshold for a sample or two).
 ///
 /// Per-sample path: no heap allocation after construction outside the solver library itself
 /// (tested as the observer is).
