@@ -160,10 +160,11 @@ struct StabilizerState {
   Eigen::VectorXd q_ref;   ///< the references it commands, by coordinate
   bool model_set = false;  ///< the internal LIPM starts at the measured CoM
   double omega = 0, tau_d = 0, tau_c = 0, k_dcm = 0, max_shift = 0, margin = 0;
+  double margin_single = 0;  ///< m, the margin of an edge along one foot
   double lag = 0;  ///< s, ramp-tracking lag of the legs' PD servo (kd / kp), led by the shift
   Eigen::Isometry3d X_WR0 = Eigen::Isometry3d::Identity();  ///< root at the reference posture
   /// Support polygon: the convex hull of the foot points (W, x-y, counter-clockwise), and its
-  /// edges' outward normals and offsets shrunk by the margin (n . p <= b).
+  /// edges' outward normals and offsets shrunk by the margins (n . p <= b).
   std::vector<Eigen::Vector2d> support, normal;
   std::vector<double> offset;
   Eigen::Vector2d p_ref = Eigen::Vector2d::Zero();
@@ -760,6 +761,11 @@ void Plant::Impl::build() {
       const PdJoint& p = pd[robot.joints[j].coordinate];
       if (p.kp > 0) stab.lag = std::max(stab.lag, p.kd / p.kp + period);
     }
+  // The DCM feedback's bandwidth k omega no faster than the servo's, 1 / lag: a higher gain
+  // brings the model's ZMP to its bound sooner in a ramp, but through the lag it oscillates (at
+  // k omega lag = 1.33 JVRC-1 tipped over under a sustained push, at 1.0 it holds).
+  if (stab.on && stab.k_dcm == 0)
+    stab.k_dcm = stab.lag > 0 ? std::clamp(1.0 / (stab.omega * stab.lag), 1.0, 8.0) : 8.0;
   // Joint friction.
   for (const auto& [name, jf] : c.joint_friction) {
     const int k = robot.jointIndex(name);
@@ -974,7 +980,7 @@ Eigen::Vector2d Plant::Impl::postureCom() const {
   return (X_WR * (c / std::max(m, 1e-9))).head<2>();
 }
 
-// p moved toward p_ref until it is inside the support polygon shrunk by the margin.
+// p moved toward p_ref until it is inside the support polygon shrunk by the margins.
 Eigen::Vector2d Plant::Impl::clampToSupport(const Eigen::Vector2d& p) const {
   const StabilizerState& st = stab;
   const Eigen::Vector2d dp = p - st.p_ref;
@@ -995,7 +1001,8 @@ void Plant::Impl::buildStabilizer(std::vector<Eigen::Isometry3d>* X_RB, Eigen::I
                                      {"com_time", c.com_time},
                                      {"dcm_gain", c.dcm_gain},
                                      {"max_shift", c.max_shift},
-                                     {"margin", c.margin}})
+                                     {"margin", c.margin},
+                                     {"single_foot_margin", c.single_foot_margin}})
     if (!(v >= 0.0 && std::isfinite(v)))
       throw std::invalid_argument("PlantStabilizer: " + name + " must be >= 0 (0 = auto), got " +
                                   std::to_string(v));
@@ -1004,14 +1011,17 @@ void Plant::Impl::buildStabilizer(std::vector<Eigen::Isometry3d>* X_RB, Eigen::I
   st.on = c.enabled && compliant && robot.floating_base && feet.size() >= 2;
   if (!st.on) return;
   const double g = config.gravity;
-  // Support polygon of the feet as they stand, its centre (the reference ZMP) and the margin.
+  // Support polygon of the feet as they stand, its centre (the reference ZMP) and the margins.
   std::vector<Eigen::Vector3d> pts;
+  std::vector<int> foot_of;
   double width = std::numeric_limits<double>::infinity();
-  for (const Foot& foot : feet) {
+  for (size_t k = 0; k < feet.size(); ++k) {
+    const Foot& foot = feet[k];
     Eigen::Vector2d lo = Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity());
     Eigen::Vector2d hi = -lo;
     for (const Eigen::Vector3d& p : foot.points_B) {
       pts.push_back(*X_WR * (*X_RB)[foot.body] * p);
+      foot_of.push_back(static_cast<int>(k));
       lo = lo.cwiseMin(pts.back().head<2>());
       hi = hi.cwiseMax(pts.back().head<2>());
     }
@@ -1027,15 +1037,19 @@ void Plant::Impl::buildStabilizer(std::vector<Eigen::Isometry3d>* X_RB, Eigen::I
     hi = hi.cwiseMax(pts[i].head<2>());
   }
   st.p_ref = 0.5 * (lo + hi);
-  st.margin = c.margin > 0 ? c.margin : 0.1 * width;
+  st.margin = c.margin > 0 ? c.margin : 0.2 * width;
+  st.margin_single = c.single_foot_margin > 0 ? c.single_foot_margin : 0.4 * width;
   st.normal.clear();
   st.offset.clear();
   for (size_t i = 0; i < st.support.size(); ++i) {
-    const Eigen::Vector2d e = st.support[(i + 1) % st.support.size()] - st.support[i];
+    const size_t j = (i + 1) % st.support.size();
+    const Eigen::Vector2d e = st.support[j] - st.support[i];
     if (e.norm() < 1e-9) continue;
     const Eigen::Vector2d n = Eigen::Vector2d(e.y(), -e.x()).normalized();
+    // An edge along one foot's side: a ZMP near it unloads the other feet, which then slide.
+    const bool single = foot_of[h[i]] == foot_of[h[j]];
     st.normal.push_back(n);
-    st.offset.push_back(n.dot(st.support[i]) - st.margin);
+    st.offset.push_back(n.dot(st.support[i]) - (single ? st.margin_single : st.margin));
   }
   // The standing posture: the legs move the root until the posture's CoM is over p_ref.
   setLegs(*X_RB, *X_WR);
@@ -1056,7 +1070,7 @@ void Plant::Impl::buildStabilizer(std::vector<Eigen::Isometry3d>* X_RB, Eigen::I
   st.omega = std::sqrt(g / z_c);
   st.tau_d = c.disturbance_time > 0 ? c.disturbance_time : 2.0 * period;
   st.tau_c = c.com_time;
-  st.k_dcm = c.dcm_gain > 0 ? c.dcm_gain : 2.0;
+  st.k_dcm = c.dcm_gain;  // 0 = auto: set from the legs' servo lag once the PD gains are known
   st.max_shift = c.max_shift > 0 ? c.max_shift : 0.2 * z_c;
 }
 

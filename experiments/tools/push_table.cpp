@@ -3,9 +3,14 @@
 // horizontal directions (ramped over 0.5 s, held 10 s). Per row: the largest base tilt (deg) and
 // sole motion (mm) over the 8 directions, and the directions that hold (sole motion <= 2 mm).
 //
-//   proprio_push_table [--hold S] [--robot own|jvrc|both] [--site shoulder|elbows|both] [-v]
+//   proprio_push_table [--hold S] [--robot own|jvrc|both] [--site shoulder|elbows|both]
+//                      [--posture paper|zero|both] [--stabilizer on|off|both] [--dir DEG] [-v]
+//                      [--dcm-gain K] [--margin M] [--single-foot-margin M]
+// (--dir runs that one direction instead of the 8; the last three set PlantStabilizer's gains,
+// 0 = auto.)
 #include "proprio/experiments/push_table.h"
 
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <string>
@@ -15,7 +20,9 @@
 
 int main(int argc, char** argv) {
   double hold = 10.0;
-  std::string which = "both", site_arg = "both";
+  std::string which = "both", site_arg = "both", posture_arg = "both", stab_arg = "both";
+  double only_dir = -1.0;
+  proprio::PlantStabilizer stabilizer;
   bool verbose = false;
   std::string jvrc_dir = std::string(PROPRIO_SHARED_DIR) + "/models/jvrc1";
   for (int i = 1; i < argc; ++i) {
@@ -26,15 +33,29 @@ int main(int argc, char** argv) {
       which = argv[++i];
     else if (a == "--site" && i + 1 < argc)
       site_arg = argv[++i];
+    else if (a == "--posture" && i + 1 < argc)
+      posture_arg = argv[++i];
+    else if (a == "--stabilizer" && i + 1 < argc)
+      stab_arg = argv[++i];
+    else if (a == "--dcm-gain" && i + 1 < argc)
+      stabilizer.dcm_gain = std::stod(argv[++i]);
+    else if (a == "--margin" && i + 1 < argc)
+      stabilizer.margin = std::stod(argv[++i]);
+    else if (a == "--single-foot-margin" && i + 1 < argc)
+      stabilizer.single_foot_margin = std::stod(argv[++i]);
+    else if (a == "--dir" && i + 1 < argc)
+      only_dir = std::stod(argv[++i]);
     else if (a == "--jvrc" && i + 1 < argc)
       jvrc_dir = argv[++i];
     else if (a == "-v")
       verbose = true;
     else {
-      std::fprintf(stderr,
-                   "usage: %s [--hold S] [--robot own|jvrc|both] [--site shoulder|elbows|both] "
-                   "[--jvrc DIR] [-v]\n",
-                   argv[0]);
+      std::fprintf(
+          stderr,
+          "usage: %s [--hold S] [--robot own|jvrc|both] [--site shoulder|elbows|both] "
+          "[--posture paper|zero|both] [--stabilizer on|off|both] [--dir DEG] [--dcm-gain K] "
+          "[--margin M] [--single-foot-margin M] [--jvrc DIR] [-v]\n",
+          argv[0]);
       return 2;
     }
   }
@@ -61,15 +82,20 @@ int main(int argc, char** argv) {
     for (int paper = 1; paper >= 0; --paper)
       for (proprio::PushSite site : sites)
         for (int stab = 1; stab >= 0; --stab) {
+          if ((posture_arg == "paper" && !paper) || (posture_arg == "zero" && paper) ||
+              (stab_arg == "on" && !stab) || (stab_arg == "off" && stab))
+            continue;
           double tilt = 0, motion = 0;
           int held = 0;
           std::string fell;
           for (int d = 0; d < 8; ++d) {
+            if (only_dir >= 0 && std::abs(45.0 * d - only_dir) > 1e-9) continue;
             proprio::PushCase c;
             c.site = site;
             c.force_N = site == proprio::PushSite::kShoulder ? 40.0 : 30.0;
             c.direction_deg = 45.0 * d;
             c.hold_s = hold;
+            c.base.stabilizer = stabilizer;
             c.stabilizer = stab != 0;
             if (paper) c.posture = proprio::paperPosture(r.model);
             const proprio::PushResult res = proprio::runPush(r.model, c);

@@ -218,8 +218,10 @@ struct PlantGains {
 ///  3. an internal LIPM (c_m, v_m) whose DCM xi = c_m + v_m / omega is driven to its equilibrium
 ///     with the push, xi_eq = p_ref - d_hat (the robot leans into a sustained push until its ZMP
 ///     is back at p_ref), by the ZMP p_des = xi + d_hat + dcm_gain (xi - xi_eq), moved toward
-///     p_ref until it is `margin` inside the support polygon; c_m_ddot = omega^2 (c_m - p_des +
-///     d_hat);
+///     p_ref until it is inside the support polygon shrunk by `margin` from an edge that spans two
+///     feet (toe and heel lines) and by `single_foot_margin` from an edge along one foot (its
+///     outer side: a ZMP there unloads the other foot, which then slides);
+///     c_m_ddot = omega^2 (c_m - p_des + d_hat);
 ///  4. CoM servo (the admittance that moves the CoM against the push): the root shift s is
 ///     corrected each period by the error between c_m + lag v_m and the CoM of the reference
 ///     posture (forward kinematics with the feet fixed), so the posture's CoM follows the model
@@ -239,19 +241,26 @@ struct PlantGains {
 /// sqrt(g / z_c) (3.6 rad/s for the project's robot, 3.3 for JVRC-1); disturbance_time two
 /// control periods (the F/T wrench is read without noise; a sustained push ramped over 0.5 s
 /// needs a ZMP excursion of at least d' / omega, d' = f h / (m g T_ramp), and every period of
-/// estimation lag adds d' T to it); dcm_gain 2; margin a tenth of the narrowest foot dimension
-/// (1 cm on both robots); max_shift 0.2 z_c; lag from the PD gains, which come from the mass
+/// estimation lag adds d' T to it); dcm_gain 1 / (omega lag), the DCM loop's bandwidth at the
+/// legs' servo bandwidth, within [1, 8] (3.3 on the project's robot, 3.0 on JVRC-1: a higher
+/// gain brings the model's ZMP to its bound sooner in a ramp, closer to the time-optimal
+/// bang-bang law, but through the servo lag it oscillates); margin a fifth of the narrowest foot
+/// dimension (2 cm on the project's robot, 1.7 cm on JVRC-1: the real ZMP runs up to 1.5 cm ahead
+/// of the model's through the servo lag, and a foot rolls once its CoP is within about 8 mm of the
+/// edge); single_foot_margin two fifths of it (4 cm, 3.4 cm: the far foot keeps about a quarter
+/// of the weight); max_shift 0.2 z_c; lag from the PD gains, which come from the mass
 /// (PlantGains). The mass cancels out of the LIPM.
 ///
 /// Limits (docs/plant.md): the push table of issue 8 (40 N at shoulder height, 2 x 30 N on the
 /// elbows, 8 directions, both robots and postures) is what it was designed against.
 struct PlantStabilizer {
   bool enabled = true;
-  double disturbance_time = 0.0;  ///< s, LPF of the external-moment estimate (0 = auto)
-  double com_time = 0.0;          ///< s, integral time on the measured CoM (0 = none)
-  double dcm_gain = 0.0;          ///< k of the DCM feedback (0 = auto: 2)
-  double margin = 0.0;            ///< m kept free inside the support polygon (0 = auto)
-  double max_shift = 0.0;         ///< m, largest root shift (0 = auto: 0.2 of the CoM height)
+  double disturbance_time = 0.0;    ///< s, LPF of the external-moment estimate (0 = auto)
+  double com_time = 0.0;            ///< s, integral time on the measured CoM (0 = none)
+  double dcm_gain = 0.0;            ///< k of the DCM feedback (0 = auto: 2)
+  double margin = 0.0;              ///< m kept free from an edge spanning two feet (0 = auto)
+  double single_foot_margin = 0.0;  ///< m kept free from an edge along one foot (0 = auto)
+  double max_shift = 0.0;           ///< m, largest root shift (0 = auto: 0.2 of the CoM height)
 };
 
 struct PlantConfig {
