@@ -161,16 +161,18 @@ struct StabilizerState {
   bool model_set = false;  ///< the internal LIPM starts at the measured CoM
   double omega = 0, tau_d = 0, tau_c = 0, k_dcm = 0, max_shift = 0, margin = 0;
   double margin_single = 0;  ///< m, the margin of an edge along one foot
+  double rocking = 0;        ///< rad/s, the soles' slowest rocking mode (rockingFrequency)
   double lag = 0;  ///< s, ramp-tracking lag of the legs' PD servo (kd / kp), led by the shift
   Eigen::Isometry3d X_WR0 = Eigen::Isometry3d::Identity();  ///< root at the reference posture
   /// Support polygon: the convex hull of the foot points (W, x-y, counter-clockwise), and its
-  /// edges' outward normals and offsets shrunk by the margins (n . p <= b).
+  /// edges' outward normals and offsets shrunk by the margins (n . p <= b), and unshrunk.
   std::vector<Eigen::Vector2d> support, normal;
-  std::vector<double> offset;
+  std::vector<double> offset, offset_edge;
   Eigen::Vector2d p_ref = Eigen::Vector2d::Zero();
   Eigen::Vector2d d_hat = Eigen::Vector2d::Zero(), shift = Eigen::Vector2d::Zero();
   Eigen::Vector2d c_model = Eigen::Vector2d::Zero(), v_model = Eigen::Vector2d::Zero();
   Eigen::Vector2d c_int = Eigen::Vector2d::Zero();
+  Eigen::Vector2d zmp = Eigen::Vector2d::Zero(), zmp_des = Eigen::Vector2d::Zero();  ///< last
 };
 
 struct FrictionJoint {
@@ -252,10 +254,11 @@ struct Plant::Impl {
   double k_n = 0, c_n = 0, k_t = 0, d_t = 0;
   double period = 0.005;
   StabilizerState stab;
-  double ramp_t0 = 0;     ///< simulation time the PD references started ramping to q_next
-  double t_offset = 0;    ///< simulation time of plant time 0
-  long sample = 0;        ///< index of the next sample
-  long period_index = 0;  ///< control periods simulated since construction (settling included)
+  double ramp_t0 = 0;         ///< simulation time the PD references started ramping to q_next
+  double t_offset = 0;        ///< simulation time of plant time 0
+  long sample = 0;            ///< index of the next sample
+  long period_index = 0;      ///< control periods simulated since construction (settling included)
+  bool retried_step = false;  ///< the integrator was restarted after a failed step
   /// The run's start after settling, which Plant::restart returns to: the state and everything
   /// the forces and the stabilizer carry from one period to the next.
   struct Settled {
@@ -272,6 +275,11 @@ struct Plant::Impl {
   Impl(const RobotModel& r, const PlantConfig& c) : robot(r), config(c), rng(c.seed) {}
 
   double plantTime(const SimTK::State& s) const { return s.getTime() - t_offset; }
+
+  double baseTiltDeg() const {
+    const SimTK::Rotation& R = sb.bodies[0].getBodyRotation(integ->getState());
+    return std::acos(std::clamp(static_cast<double>(R[2][2]), -1.0, 1.0)) * 180.0 / M_PI;
+  }
 
   // Hunt-Crossley normal force of the floor on a point at p moving at v (W); <= 0 when the point
   // is above the floor or leaving it fast enough.
@@ -450,7 +458,11 @@ struct Plant::Impl {
   void setLegs(const std::vector<Eigen::Isometry3d>& X_RB, const Eigen::Isometry3d& X_WR);
   void legStep(const Eigen::Vector2d& shift);
   Eigen::Vector2d postureCom() const;
-  Eigen::Vector2d clampToSupport(const Eigen::Vector2d& p) const;
+  Eigen::Vector2d clampToSupport(const Eigen::Vector2d& p, bool shrunk = true) const;
+  double rockingFrequency(const std::vector<Eigen::Isometry3d>& X_RB,
+                          const Eigen::Isometry3d& X_WR) const;
+  double autoDcmGain(const std::vector<Eigen::Isometry3d>& X_RB,
+                     const Eigen::Isometry3d& X_WR) const;
   void stabilize(const SimTK::State& s);
   void placeAndSettle();
   void advance();
@@ -788,11 +800,6 @@ void Plant::Impl::build() {
       const PdJoint& p = pd[robot.joints[j].coordinate];
       if (p.kp > 0) stab.lag = std::max(stab.lag, p.kd / p.kp + period);
     }
-  // The DCM feedback's bandwidth k omega no faster than the servo's, 1 / lag: a higher gain
-  // brings the model's ZMP to its bound sooner in a ramp, but through the lag it oscillates (at
-  // k omega lag = 1.33 JVRC-1 tipped over under a sustained push, at 1.0 it holds).
-  if (stab.on && stab.k_dcm == 0)
-    stab.k_dcm = stab.lag > 0 ? std::clamp(1.0 / (stab.omega * stab.lag), 1.0, 8.0) : 8.0;
   // Joint friction.
   for (const auto& [name, jf] : c.joint_friction) {
     const int k = robot.jointIndex(name);
@@ -856,6 +863,8 @@ void Plant::Impl::build() {
   k_t = c.contact.tangential_stiffness > 0 ? c.contact.tangential_stiffness
                                            : (rubber ? k_n / 3.0 : k_n);
   d_t = 2.0 * 0.3 * std::sqrt(k_t * m_total / std::max(npoints, 1));
+  if (stab.on && stab.k_dcm == 0) stab.k_dcm = autoDcmGain(X_RB, X_WR);
+  if (stab.on) stab.rocking = rockingFrequency(X_RB, X_WR);
 
   drawRunNoise();
 
@@ -901,6 +910,9 @@ void Plant::Impl::setContacts(const std::vector<ExternalForce>& contacts) {
                                   ", ramp " + std::to_string(e.ramp));
     if (e.turns && !std::isfinite(e.end))
       throw std::invalid_argument(where + ": a turning force needs a finite end");
+    if (!(e.f.allFinite() && e.p_L.allFinite() && e.turn_to.allFinite()))
+      throw std::invalid_argument(where + " on '" + e.link +
+                                  "': f, p_L and turn_to must be finite");
     const Frame& f = robot.frame(e.link);
     ExtForce x;
     x.spec = e;
@@ -997,6 +1009,7 @@ void Plant::Impl::legStep(const Eigen::Vector2d& shift) {
         J * J.transpose() + 1e-4 * Eigen::Matrix<double, 6, 6>::Identity();
     Eigen::VectorXd dq = J.transpose() * JJt.ldlt().solve(e);
     const double big = dq.cwiseAbs().maxCoeff();
+    if (!(big < std::numeric_limits<double>::infinity())) continue;  // a non-finite step
     if (big > 0.05) dq *= 0.05 / big;  // at most 0.05 rad per joint per step
     for (int i = 0; i < nj; ++i) {
       const Joint& j = robot.joints[leg.joints[i]];
@@ -1023,18 +1036,63 @@ Eigen::Vector2d Plant::Impl::postureCom() const {
   return (X_WR * (c / std::max(m, 1e-9))).head<2>();
 }
 
-// p moved toward p_ref until it is inside the support polygon shrunk by the margins.
-Eigen::Vector2d Plant::Impl::clampToSupport(const Eigen::Vector2d& p) const {
+// p moved toward p_ref until it is inside the support polygon shrunk by the margins (or, with
+// shrunk false, inside the feet's own hull).
+Eigen::Vector2d Plant::Impl::clampToSupport(const Eigen::Vector2d& p, bool shrunk) const {
   const StabilizerState& st = stab;
   const Eigen::Vector2d dp = p - st.p_ref;
   double lambda = 1.0;
   for (size_t i = 0; i < st.normal.size(); ++i) {
-    const double over = st.normal[i].dot(p) - st.offset[i];
+    const double over = st.normal[i].dot(p) - (shrunk ? st.offset[i] : st.offset_edge[i]);
     if (over <= 0) continue;
     const double along = st.normal[i].dot(dp);
     if (along > 0) lambda = std::min(lambda, std::max(0.0, 1.0 - over / along));
   }
   return st.p_ref + lambda * dp;
+}
+
+// The slowest rocking mode of the standing robot on its soles (rad/s): the whole robot, rigid,
+// tipping about the support centre's pitch or roll axis on the floor, against the soles' normal
+// stiffness (k_n per point, sum k_n r_i^2 about the axis) less gravity's toppling m g z_c, over
+// its inertia about that axis. 0 when gravity wins (no restoring stiffness).
+double Plant::Impl::rockingFrequency(const std::vector<Eigen::Isometry3d>& X_RB,
+                                     const Eigen::Isometry3d& X_WR) const {
+  const StabilizerState& st = stab;
+  Eigen::Vector2d k_sole = Eigen::Vector2d::Zero();  // about the roll (x) and pitch (y) axes
+  for (const Foot& foot : feet)
+    for (const Eigen::Vector3d& p : foot.points_B) {
+      const Eigen::Vector2d r = (X_WR * X_RB[foot.body] * p).head<2>() - st.p_ref;
+      k_sole += k_n * Eigen::Vector2d(r.y() * r.y(), r.x() * r.x());
+    }
+  Eigen::Vector2d inertia = Eigen::Vector2d::Zero(), topple = Eigen::Vector2d::Zero();
+  for (size_t b = 0; b < robot.bodies.size(); ++b) {
+    const SpatialInertia& in = robot.bodies[b].inertia;
+    const Eigen::Isometry3d X_WB = X_WR * X_RB[b];
+    const Eigen::Vector3d r = X_WB * in.p_BBcm - Eigen::Vector3d(st.p_ref.x(), st.p_ref.y(), 0.0);
+    const Eigen::Matrix3d I_W = X_WB.linear() * in.I_BBcm_B * X_WB.linear().transpose();
+    inertia += Eigen::Vector2d(I_W(0, 0) + in.mass * (r.y() * r.y() + r.z() * r.z()),
+                               I_W(1, 1) + in.mass * (r.x() * r.x() + r.z() * r.z()));
+    topple += Eigen::Vector2d::Constant(in.mass * config.gravity * r.z());
+  }
+  double w = std::numeric_limits<double>::infinity();
+  for (int i = 0; i < 2; ++i)
+    w = std::min(
+        w, inertia[i] > 0 ? std::sqrt(std::max(k_sole[i] - topple[i], 0.0) / inertia[i]) : 0.0);
+  return w;
+}
+
+// The auto DCM gain: the loop's bandwidth k omega no faster than the legs' servo, 1 / lag (a
+// higher gain brings the model's ZMP to its bound sooner in a ramp, but through the lag it
+// oscillates: at k omega lag = 1.33 JVRC-1 tipped over under a sustained push, at 1.0 it holds),
+// and at most half the soles' rocking frequency (on soft soles the robot rocks heel to toe at a
+// few Hz; a DCM loop near that frequency drives the rocking: with the 1 mm sink, k = 3.3 rocked
+// the soak's robot from heel to toe between pushes until a push toppled it), within [1, 8].
+double Plant::Impl::autoDcmGain(const std::vector<Eigen::Isometry3d>& X_RB,
+                                const Eigen::Isometry3d& X_WR) const {
+  const StabilizerState& st = stab;
+  double k = st.lag > 0 ? 1.0 / (st.omega * st.lag) : 8.0;
+  k = std::min(k, 0.5 * rockingFrequency(X_RB, X_WR) / st.omega);
+  return std::clamp(k, 1.0, 8.0);
 }
 
 void Plant::Impl::buildStabilizer(std::vector<Eigen::Isometry3d>* X_RB, Eigen::Isometry3d* X_WR) {
@@ -1084,6 +1142,7 @@ void Plant::Impl::buildStabilizer(std::vector<Eigen::Isometry3d>* X_RB, Eigen::I
   st.margin_single = c.single_foot_margin > 0 ? c.single_foot_margin : 0.4 * width;
   st.normal.clear();
   st.offset.clear();
+  st.offset_edge.clear();
   for (size_t i = 0; i < st.support.size(); ++i) {
     const size_t j = (i + 1) % st.support.size();
     const Eigen::Vector2d e = st.support[j] - st.support[i];
@@ -1093,6 +1152,7 @@ void Plant::Impl::buildStabilizer(std::vector<Eigen::Isometry3d>* X_RB, Eigen::I
     const bool single = foot_of[h[i]] == foot_of[h[j]];
     st.normal.push_back(n);
     st.offset.push_back(n.dot(st.support[i]) - (single ? st.margin_single : st.margin));
+    st.offset_edge.push_back(n.dot(st.support[i]));
   }
   // The standing posture: the legs move the root until the posture's CoM is over p_ref.
   setLegs(*X_RB, *X_WR);
@@ -1137,9 +1197,17 @@ void Plant::Impl::stabilize(const SimTK::State& s) {
     const Eigen::Vector2d a =
         toEigen(sb.matter.calcSystemMassCenterAccelerationInGround(s)).head<2>();
     const Eigen::Vector2d d = p - c + a / (st.omega * st.omega);
+    // A model that went non-finite starts over at the measured CoM (never seen with the guard
+    // below; kept so that a bad reading cannot reach the references).
+    if (st.model_set && !(st.c_model.allFinite() && st.v_model.allFinite() &&
+                          st.d_hat.allFinite() && st.c_int.allFinite()))
+      st.model_set = false;
+    if (!d.allFinite() || !c.allFinite()) return;
     if (!st.model_set) {
       st.model_set = true;
       st.c_model = c;
+      st.v_model.setZero();
+      st.c_int.setZero();
       st.d_hat = d;
     }
     st.d_hat += (T / st.tau_d) * (d - st.d_hat);
@@ -1152,28 +1220,58 @@ void Plant::Impl::stabilize(const SimTK::State& s) {
     const Eigen::Vector2d a_model = st.omega * st.omega * (st.c_model - p_des + st.d_hat);
     st.v_model += T * a_model;
     st.c_model += T * st.v_model;
+    // The model stays capturable: its DCM plus the push's ZMP offset no farther out than the
+    // feet's edge. Beyond it no ZMP the feet can make holds the push; the real robot falls and
+    // the model leans at that limit, instead of diverging as e^(omega t) until its numbers
+    // overflow (the fallen soak robot's model reached 1e290 m in 200 s, then NaN references).
+    const Eigen::Vector2d xi_new = st.c_model + st.v_model / st.omega;
+    const Eigen::Vector2d xi_held = clampToSupport(xi_new + st.d_hat, false) - st.d_hat;
+    if (xi_held != xi_new) st.v_model = st.omega * (xi_held - st.c_model);
+    st.zmp = p;
+    st.zmp_des = p_des;
     if (st.tau_c > 0) st.c_int += (T / st.tau_c) * (st.c_model - c);
   }
   // 4. CoM servo: the root shift that puts the reference posture's CoM on the model's.
   if (st.model_set) {
     st.shift += st.c_model + st.lag * st.v_model + st.c_int - postureCom();
     const double n = st.shift.norm();
+    if (!std::isfinite(n)) st.shift.setZero();
     if (n > st.max_shift) st.shift *= st.max_shift / n;
   }
   // 5. Leg inverse kinematics toward the shifted root.
   legStep(st.shift);
-  // The new references are reached at the end of the next control period.
+  // The new references are reached at the end of the next control period. Guard: a reference
+  // is finite and within its joint's limits, whatever the state fed the stabilizer.
   ramp_t0 = s.getTime();
   for (size_t i = 0; i < pd.size(); ++i) {
+    const Joint& j = robot.joints[robot.jointOfCoordinate(static_cast<int>(i))];
+    double& q = st.q_ref[static_cast<Eigen::Index>(i)];
+    if (!std::isfinite(q)) q = pd[i].q_next;
+    q = std::clamp(q, j.lower, j.upper);
     pd[i].q_des = pd[i].q_next;
-    pd[i].q_next = st.q_ref[i];
+    pd[i].q_next = q;
   }
 }
 
 void Plant::Impl::advance() {
   ++period_index;
   const double t_next = static_cast<double>(period_index) * period;
-  while (integ->getTime() < t_next) integ->stepTo(t_next, t_next);
+  while (integ->getTime() < t_next) {
+    try {
+      integ->stepTo(t_next, t_next);
+    } catch (const std::exception& e) {
+      // One restart of the integrator (order 1, a new Jacobian) before giving up with the
+      // plant's time and the robot's tilt rather than the integrator's message alone.
+      if (retried_step)
+        throw std::runtime_error("Plant: the simulation failed at plant time " +
+                                 std::to_string(plantTime(integ->getState())) + " s (base tilt " +
+                                 std::to_string(baseTiltDeg()) + " degrees): " + e.what());
+      retried_step = true;
+      integ->updAdvancedState().invalidateAllCacheAtOrAbove(SimTK::Stage::Dynamics);
+      integ->reinitialize(SimTK::Stage::Dynamics, false);
+    }
+  }
+  retried_step = false;
   if (stab.running) stabilize(integ->getState());
   // A restart (order 1, a new finite-difference Jacobian: 87 evaluations of the dynamics) only
   // for a force jump; a joint's small stick/slip jump is left to the error control (with friction
@@ -1392,6 +1490,31 @@ RobotState Plant::trueState() const {
 
 const std::vector<PlantGains::Gain>& Plant::gains() const { return impl_->gains; }
 const Eigen::VectorXd& Plant::postureQ() const { return impl_->q_des; }
+
+Eigen::VectorXd Plant::references() const {
+  Eigen::VectorXd q(static_cast<Eigen::Index>(impl_->pd.size()));
+  for (size_t i = 0; i < impl_->pd.size(); ++i)
+    q[static_cast<Eigen::Index>(i)] = impl_->pd[i].q_next;
+  return q;
+}
+
+PlantStabilizerReading Plant::stabilizer() const {
+  const StabilizerState& st = impl_->stab;
+  PlantStabilizerReading r;
+  r.running = st.running;
+  r.dcm_gain = st.k_dcm;
+  r.margin = st.margin;
+  r.single_foot_margin = st.margin_single;
+  r.rocking_frequency = st.rocking;
+  r.p_ref = st.p_ref;
+  r.zmp = st.zmp;
+  r.d_hat = st.d_hat;
+  r.com_model = st.c_model;
+  r.dcm_model = st.omega > 0 ? Eigen::Vector2d(st.c_model + st.v_model / st.omega) : st.c_model;
+  r.zmp_desired = st.zmp_des;
+  r.shift = st.shift;
+  return r;
+}
 const std::vector<int>& Plant::footBodies() const { return impl_->foot_bodies; }
 const std::vector<Eigen::Vector3d>& Plant::footPoints(int k) const {
   return impl_->feet.at(k).points_B;

@@ -65,6 +65,64 @@ TEST(Stance, ATopplingPushEndsInStanceLostWithNoLink) {
   EXPECT_EQ(falling_named, 0);
 }
 
+// A push no stabilizer holds, with the stabilizer on (issue 8, the soak's blow-up): the robot
+// falls and lies on the floor; the plant keeps stepping (no exception from the integrator), every
+// PD reference stays finite and within its joint's limits, the stabilizer's internal model stays
+// capturable (its DCM plus the push's ZMP offset inside the feet's hull, which reaches 0.18 m from
+// its centre) instead of diverging as e^(omega t) until NaN references topple Simbody, and the
+// observer says kStanceLost with no link while the robot is down.
+TEST(Stance, AFallWithTheStabilizerOnLeavesFiniteReferencesAndStanceLost) {
+  const RobotModel robot = loadUrdf(test::ownModelUrdf());
+  PlantConfig pc;
+  ExternalForce push;
+  push.link = "torso_link";
+  push.p_L = Eigen::Vector3d(0.0, 0.0, 0.2);
+  push.f = Eigen::Vector3d(-150.0, 0.0, 0.0);  // 150 N backward at chest height, for 1 s
+  push.start = 0.5;
+  push.end = 1.5;
+  push.ramp = 0.2;
+  pc.contacts = {push};
+  Plant plant(robot, pc);
+  ASSERT_TRUE(plant.stabilizer().running);
+  ObserverConfig oc;
+  oc.rate = pc.rate;
+  oc.isolation = ObserverConfig::Isolation::kRobust;
+  oc.selection = ObserverConfig::Selection::kPush;
+  oc.stance_check = true;
+  Observer observer(robot, plant.layout(), oc);
+  const Eigen::Matrix3d R0 = plant.trueState().X_WB.linear();
+  SensorFrame s;
+  int down = 0, down_lost = 0, down_named = 0, bad_references = 0;
+  double max_tilt = 0.0, max_capture = 0.0;
+  while (plant.time() < 4.0) {
+    ASSERT_NO_THROW(plant.step(&s, nullptr)) << "at t = " << plant.time();
+    const Estimate& e = observer.update(s);
+    const Eigen::VectorXd q = plant.references();
+    for (int i = 0; i < q.size(); ++i) {
+      const Joint& j = robot.joints[robot.jointOfCoordinate(i)];
+      if (!(std::isfinite(q[i]) && q[i] >= j.lower && q[i] <= j.upper)) ++bad_references;
+    }
+    const PlantStabilizerReading st = plant.stabilizer();
+    const double capture = (st.dcm_model + st.d_hat - st.p_ref).norm();
+    max_capture = std::max(max_capture, std::isfinite(capture) ? capture : 1e300);
+    const double tilt = Eigen::AngleAxisd(R0.transpose() * plant.trueState().X_WB.linear()).angle();
+    max_tilt = std::max(max_tilt, tilt);
+    if (tilt > 0.5) {
+      ++down;
+      if (e.status == EstimateStatus::kStanceLost) ++down_lost;
+      if (e.body >= 0) ++down_named;
+    }
+  }
+  RecordProperty("max_tilt_rad", std::to_string(max_tilt));
+  RecordProperty("max_capture_m", std::to_string(max_capture));
+  ASSERT_GT(max_tilt, 1.0) << "the push was meant to topple the robot";
+  ASSERT_GT(down, 200);
+  EXPECT_EQ(bad_references, 0);
+  EXPECT_LT(max_capture, 0.19) << "the stabilizer's model diverged";
+  EXPECT_EQ(down_lost, down);
+  EXPECT_EQ(down_named, 0);
+}
+
 TEST(Stance, StandingStillIsNeverStanceLost) {
   const RobotModel robot = loadUrdf(test::ownModelUrdf());
   PlantConfig pc;

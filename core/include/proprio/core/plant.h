@@ -263,6 +263,21 @@ struct PlantStabilizer {
   double max_shift = 0.0;           ///< m, largest root shift (0 = auto: 0.2 of the CoM height)
 };
 
+/// What the stabilizer computed in the last control period (W, x-y; PlantStabilizer's symbols),
+/// for logs and tests: what a real controller would publish.
+struct PlantStabilizerReading {
+  bool running = false;
+  double dcm_gain = 0, margin = 0, single_foot_margin = 0;
+  double rocking_frequency = 0;  ///< rad/s, the soles' slowest rocking mode (caps the auto gain)
+  Eigen::Vector2d p_ref = Eigen::Vector2d::Zero();        ///< the support centre
+  Eigen::Vector2d zmp = Eigen::Vector2d::Zero();          ///< measured, from the foot wrenches
+  Eigen::Vector2d d_hat = Eigen::Vector2d::Zero();        ///< the push as a ZMP offset
+  Eigen::Vector2d com_model = Eigen::Vector2d::Zero();    ///< the internal LIPM's CoM
+  Eigen::Vector2d dcm_model = Eigen::Vector2d::Zero();    ///< and its DCM
+  Eigen::Vector2d zmp_desired = Eigen::Vector2d::Zero();  ///< after the support clamp
+  Eigen::Vector2d shift = Eigen::Vector2d::Zero();        ///< the root shift
+};
+
 struct PlantConfig {
   double rate = 200.0;  ///< control and sensor rate, Hz
   std::uint64_t seed = 1;
@@ -352,6 +367,12 @@ class Plant {
   const std::vector<PlantGains::Gain>& gains() const;
   /// Desired posture by independent coordinate.
   const Eigen::VectorXd& postureQ() const;
+  /// The PD references the joints reach at the end of the current control period (by independent
+  /// coordinate): the posture, moved by the stabilizer. Always finite and within the joints'
+  /// limits. Cost: one vector of dof().
+  Eigen::VectorXd references() const;
+  /// The stabilizer's last computation (running false when it is off or not yet started).
+  PlantStabilizerReading stabilizer() const;
   /// Indices of the foot bodies, one per force sensor (same order).
   const std::vector<int>& footBodies() const;
   /// Contact points of foot k in its body frame.
