@@ -1173,7 +1173,7 @@ void Plant::Impl::buildStabilizer(std::vector<Eigen::Isometry3d>* X_RB, Eigen::I
   st.omega = std::sqrt(g / z_c);
   st.tau_d = c.disturbance_time > 0 ? c.disturbance_time : 2.0 * period;
   st.tau_c = c.com_time;
-  st.k_dcm = c.dcm_gain;  // 0 = auto: set from the legs' servo lag once the PD gains are known
+  st.k_dcm = c.dcm_gain;  // 0 = auto: set once the PD gains and the sole stiffness are known
   st.max_shift = c.max_shift > 0 ? c.max_shift : 0.2 * z_c;
 }
 

@@ -221,7 +221,9 @@ struct PlantGains {
 ///     p_ref until it is inside the support polygon shrunk by `margin` from an edge that spans two
 ///     feet (toe and heel lines) and by `single_foot_margin` from an edge along one foot (its
 ///     outer side: a ZMP there unloads the other foot, which then slides);
-///     c_m_ddot = omega^2 (c_m - p_des + d_hat);
+///     c_m_ddot = omega^2 (c_m - p_des + d_hat); the model stays capturable: xi + d_hat is held
+///     inside the feet's hull (beyond it no ZMP holds the push: the real robot falls while the
+///     model leans at that limit, bounded, instead of diverging);
 ///  4. CoM servo (the admittance that moves the CoM against the push): the root shift s is
 ///     corrected each period by the error between c_m + lag v_m and the CoM of the reference
 ///     posture (forward kinematics with the feet fixed), so the posture's CoM follows the model
@@ -233,8 +235,9 @@ struct PlantGains {
 ///     foot keeps its orientation relative to the root and its distance from the hip while the
 ///     root moves by s, so the soles stay flat, the torso upright, and a straight leg pivots
 ///     about its ankle without bending the knee (no singular step).
-/// The new references are ramped over the next control period (first-order hold), so the PD
-/// torque stays continuous and the implicit integrator is not restarted. It starts when the
+/// Every reference is finite and within its joint's limits (a non-finite step or state is
+/// dropped). The new references are ramped over the next control period (first-order hold), so the
+/// PD torque stays continuous and the implicit integrator is not restarted. It starts when the
 /// settling releases the base.
 ///
 /// Auto gains (0 = auto) from the loaded robot: z_c the CoM height at the posture, omega =
@@ -242,9 +245,14 @@ struct PlantGains {
 /// control periods (the F/T wrench is read without noise; a sustained push ramped over 0.5 s
 /// needs a ZMP excursion of at least d' / omega, d' = f h / (m g T_ramp), and every period of
 /// estimation lag adds d' T to it); dcm_gain 1 / (omega lag), the DCM loop's bandwidth at the
-/// legs' servo bandwidth, within [1, 8] (3.3 on the project's robot, 3.0 on JVRC-1: a higher
-/// gain brings the model's ZMP to its bound sooner in a ramp, closer to the time-optimal
-/// bang-bang law, but through the servo lag it oscillates); margin a fifth of the narrowest foot
+/// legs' servo bandwidth, and at most omega_r / (2 omega), half the soles' slowest rocking mode
+/// omega_r (the rigid robot tipping about the support centre against the soles' normal
+/// stiffness, less gravity), within [1, 8]: with rubber soles 3.3 on the project's robot, 3.0-3.3
+/// on JVRC-1 (omega_r 94 and 58 rad/s do not bind; a higher gain brings the model's ZMP to its
+/// bound sooner in a ramp, closer to the time-optimal bang-bang law, but through the servo lag it
+/// oscillates); with the default 1 mm sink omega_r is 9.8 and 8.7 rad/s and the gain 1.37 and
+/// 1.30 (a DCM loop near the rocking mode drives it: at 3.3 the soak's robot rocked heel to toe
+/// between pushes until one toppled it); margin a fifth of the narrowest foot
 /// dimension (2 cm on the project's robot, 1.7 cm on JVRC-1: the real ZMP runs up to 1.5 cm ahead
 /// of the model's through the servo lag, and a foot rolls once its CoP is within about 8 mm of the
 /// edge); single_foot_margin two fifths of it (4 cm, 3.4 cm: the far foot keeps about a quarter
@@ -257,7 +265,7 @@ struct PlantStabilizer {
   bool enabled = true;
   double disturbance_time = 0.0;    ///< s, LPF of the external-moment estimate (0 = auto)
   double com_time = 0.0;            ///< s, integral time on the measured CoM (0 = none)
-  double dcm_gain = 0.0;            ///< k of the DCM feedback (0 = auto: 2)
+  double dcm_gain = 0.0;            ///< k of the DCM feedback (0 = auto, see above)
   double margin = 0.0;              ///< m kept free from an edge spanning two feet (0 = auto)
   double single_foot_margin = 0.0;  ///< m kept free from an edge along one foot (0 = auto)
   double max_shift = 0.0;           ///< m, largest root shift (0 = auto: 0.2 of the CoM height)
