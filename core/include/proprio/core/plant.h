@@ -218,8 +218,12 @@ struct PlantGains {
 ///  3. an internal LIPM (c_m, v_m) whose DCM xi = c_m + v_m / omega is driven to its equilibrium
 ///     with the push, xi_eq = p_ref - d_hat (the robot leans into a sustained push until its ZMP
 ///     is back at p_ref), by the ZMP p_des = xi + d_hat + dcm_gain (xi - xi_eq), moved toward
-///     p_ref until it is `margin` inside the support polygon; c_m_ddot = omega^2 (c_m - p_des +
-///     d_hat);
+///     p_ref until it is inside the support polygon shrunk by `margin` from an edge that spans two
+///     feet (toe and heel lines) and by `single_foot_margin` from an edge along one foot (its
+///     outer side: a ZMP there unloads the other foot, which then slides);
+///     c_m_ddot = omega^2 (c_m - p_des + d_hat); the model stays capturable: xi + d_hat is held
+///     inside the feet's hull (beyond it no ZMP holds the push: the real robot falls while the
+///     model leans at that limit, bounded, instead of diverging);
 ///  4. CoM servo (the admittance that moves the CoM against the push): the root shift s is
 ///     corrected each period by the error between c_m + lag v_m and the CoM of the reference
 ///     posture (forward kinematics with the feet fixed), so the posture's CoM follows the model
@@ -231,27 +235,55 @@ struct PlantGains {
 ///     foot keeps its orientation relative to the root and its distance from the hip while the
 ///     root moves by s, so the soles stay flat, the torso upright, and a straight leg pivots
 ///     about its ankle without bending the knee (no singular step).
-/// The new references are ramped over the next control period (first-order hold), so the PD
-/// torque stays continuous and the implicit integrator is not restarted. It starts when the
+/// Every reference is finite and within its joint's limits (a non-finite step or state is
+/// dropped). The new references are ramped over the next control period (first-order hold), so the
+/// PD torque stays continuous and the implicit integrator is not restarted. It starts when the
 /// settling releases the base.
 ///
 /// Auto gains (0 = auto) from the loaded robot: z_c the CoM height at the posture, omega =
 /// sqrt(g / z_c) (3.6 rad/s for the project's robot, 3.3 for JVRC-1); disturbance_time two
 /// control periods (the F/T wrench is read without noise; a sustained push ramped over 0.5 s
 /// needs a ZMP excursion of at least d' / omega, d' = f h / (m g T_ramp), and every period of
-/// estimation lag adds d' T to it); dcm_gain 2; margin a tenth of the narrowest foot dimension
-/// (1 cm on both robots); max_shift 0.2 z_c; lag from the PD gains, which come from the mass
+/// estimation lag adds d' T to it); dcm_gain 1 / (omega lag), the DCM loop's bandwidth at the
+/// legs' servo bandwidth, and at most omega_r / (2 omega), half the soles' slowest rocking mode
+/// omega_r (the rigid robot tipping about the support centre against the soles' normal
+/// stiffness, less gravity), within [1, 8]: with rubber soles 3.3 on the project's robot, 3.0-3.3
+/// on JVRC-1 (omega_r 94 and 58 rad/s do not bind; a higher gain brings the model's ZMP to its
+/// bound sooner in a ramp, closer to the time-optimal bang-bang law, but through the servo lag it
+/// oscillates); with the default 1 mm sink omega_r is 9.8 and 8.7 rad/s and the gain 1.37 and
+/// 1.30 (a DCM loop near the rocking mode drives it: at 3.3 the soak's robot rocked heel to toe
+/// between pushes until one toppled it); margin a fifth of the narrowest foot
+/// dimension (2 cm on the project's robot, 1.7 cm on JVRC-1: the real ZMP runs up to 1.5 cm ahead
+/// of the model's through the servo lag, and a foot rolls once its CoP is within about 8 mm of the
+/// edge); single_foot_margin two fifths of it (4 cm, 3.4 cm: the far foot keeps about a quarter
+/// of the weight); max_shift 0.2 z_c; lag from the PD gains, which come from the mass
 /// (PlantGains). The mass cancels out of the LIPM.
 ///
 /// Limits (docs/plant.md): the push table of issue 8 (40 N at shoulder height, 2 x 30 N on the
 /// elbows, 8 directions, both robots and postures) is what it was designed against.
 struct PlantStabilizer {
   bool enabled = true;
-  double disturbance_time = 0.0;  ///< s, LPF of the external-moment estimate (0 = auto)
-  double com_time = 0.0;          ///< s, integral time on the measured CoM (0 = none)
-  double dcm_gain = 0.0;          ///< k of the DCM feedback (0 = auto: 2)
-  double margin = 0.0;            ///< m kept free inside the support polygon (0 = auto)
-  double max_shift = 0.0;         ///< m, largest root shift (0 = auto: 0.2 of the CoM height)
+  double disturbance_time = 0.0;    ///< s, LPF of the external-moment estimate (0 = auto)
+  double com_time = 0.0;            ///< s, integral time on the measured CoM (0 = none)
+  double dcm_gain = 0.0;            ///< k of the DCM feedback (0 = auto, see above)
+  double margin = 0.0;              ///< m kept free from an edge spanning two feet (0 = auto)
+  double single_foot_margin = 0.0;  ///< m kept free from an edge along one foot (0 = auto)
+  double max_shift = 0.0;           ///< m, largest root shift (0 = auto: 0.2 of the CoM height)
+};
+
+/// What the stabilizer computed in the last control period (W, x-y; PlantStabilizer's symbols),
+/// for logs and tests: what a real controller would publish.
+struct PlantStabilizerReading {
+  bool running = false;
+  double dcm_gain = 0, margin = 0, single_foot_margin = 0;
+  double rocking_frequency = 0;  ///< rad/s, the soles' slowest rocking mode (caps the auto gain)
+  Eigen::Vector2d p_ref = Eigen::Vector2d::Zero();        ///< the support centre
+  Eigen::Vector2d zmp = Eigen::Vector2d::Zero();          ///< measured, from the foot wrenches
+  Eigen::Vector2d d_hat = Eigen::Vector2d::Zero();        ///< the push as a ZMP offset
+  Eigen::Vector2d com_model = Eigen::Vector2d::Zero();    ///< the internal LIPM's CoM
+  Eigen::Vector2d dcm_model = Eigen::Vector2d::Zero();    ///< and its DCM
+  Eigen::Vector2d zmp_desired = Eigen::Vector2d::Zero();  ///< after the support clamp
+  Eigen::Vector2d shift = Eigen::Vector2d::Zero();        ///< the root shift
 };
 
 struct PlantConfig {
@@ -343,6 +375,12 @@ class Plant {
   const std::vector<PlantGains::Gain>& gains() const;
   /// Desired posture by independent coordinate.
   const Eigen::VectorXd& postureQ() const;
+  /// The PD references the joints reach at the end of the current control period (by independent
+  /// coordinate): the posture, moved by the stabilizer. Always finite and within the joints'
+  /// limits. Cost: one vector of dof().
+  Eigen::VectorXd references() const;
+  /// The stabilizer's last computation (running false when it is off or not yet started).
+  PlantStabilizerReading stabilizer() const;
   /// Indices of the foot bodies, one per force sensor (same order).
   const std::vector<int>& footBodies() const;
   /// Contact points of foot k in its body frame.
