@@ -17,6 +17,8 @@
 #   suite (run here in four parts, summed): 1666 s user + 478 s sys = 36 CPU-min, an upper bound
 #   (one part re-ran 23 tests); on an idle 2-core CI machine about 18-20 min. The 600 s soak alone
 #   is 288 s (2.2x real time). Whole step: about 35 min.
+#   Session 5, in .ci/run at load 2-3 (build partly from ccache): build 543 s, suite 938 s wall,
+#   284/284 passed (the short soak 266 s).
 #   Found and fixed: tests/support/count_allocations.h replaced delete but not the nothrow new
 #   (alloc-dealloc-mismatch on FCL's new (nothrow) T[]). Under ASan the soak's RSS bound is
 #   replaced by LeakSanitizer (ASan's quarantine grows the RSS by design: 23 MB in 600 s).
