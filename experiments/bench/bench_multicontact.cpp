@@ -58,7 +58,7 @@ const Stream& stream(int contacts) {
   // sideways part; the head pushed from the front.
   config.contacts = {push("r_elbow_link", {0.036, 0.0, -0.08}, {-25.0, 0.0, 8.0}),
                      push("l_elbow_link", {0.036, 0.0, -0.08}, {-25.0, 0.0, -8.0})};
-  if (contacts >= 3) config.contacts.push_back(push("head_link", {0.09, 0.0, 0.05}, {-20, 3, 0}));
+  if (contacts >= 3) config.contacts.push_back(push("head_link", {0.1, 0.0, 0.047}, {-20, 3, 0}));
   proprio::Plant plant(s.robot, config);
   s.layout = plant.layout();
   plant.run(3.0, &s.frames, nullptr);

@@ -320,7 +320,7 @@ TEST(MultiContactSim, TorqueGainErrorMakesNoPhantomContact) {
   };
   pc.contacts = {push("r_elbow_link", {0.036, 0.0, -0.08}, {-25.0, 0.0, 8.0}),
                  push("l_elbow_link", {0.036, 0.0, -0.08}, {-25.0, 0.0, -8.0}),
-                 push("head_link", {0.09, 0.0, 0.05}, {-20, 3, 0})};
+                 push("head_link", {0.1, 0.0, 0.047}, {-20, 3, 0})};
   Plant plant(robot, pc);
   std::vector<SensorFrame> frames;
   plant.run(2.6, &frames, nullptr);
