@@ -13,6 +13,16 @@
 namespace proprio {
 namespace {
 
+// The robust observer, push selection, with the stance check: what the toppling tests watch.
+ObserverConfig robustWithStanceCheck(double rate) {
+  ObserverConfig oc;
+  oc.rate = rate;
+  oc.isolation = ObserverConfig::Isolation::kRobust;
+  oc.selection = ObserverConfig::Selection::kPush;
+  oc.stance_check = true;
+  return oc;
+}
+
 TEST(Stance, ATopplingPushEndsInStanceLostWithNoLink) {
   const RobotModel robot = loadUrdf(test::ownModelUrdf());
   PlantConfig pc;
@@ -25,12 +35,7 @@ TEST(Stance, ATopplingPushEndsInStanceLostWithNoLink) {
   push.ramp = 0.5;
   pc.contacts = {push};
   Plant plant(robot, pc);
-  ObserverConfig oc;
-  oc.rate = pc.rate;
-  oc.isolation = ObserverConfig::Isolation::kRobust;
-  oc.selection = ObserverConfig::Selection::kPush;
-  oc.stance_check = true;
-  Observer observer(robot, plant.layout(), oc);
+  Observer observer(robot, plant.layout(), robustWithStanceCheck(pc.rate));
   const Eigen::Matrix3d R0 = plant.trueState().X_WB.linear();
   SensorFrame s;
   TruthFrame truth;
@@ -84,12 +89,7 @@ TEST(Stance, AFallWithTheStabilizerOnLeavesFiniteReferencesAndStanceLost) {
   pc.contacts = {push};
   Plant plant(robot, pc);
   ASSERT_TRUE(plant.stabilizer().running);
-  ObserverConfig oc;
-  oc.rate = pc.rate;
-  oc.isolation = ObserverConfig::Isolation::kRobust;
-  oc.selection = ObserverConfig::Selection::kPush;
-  oc.stance_check = true;
-  Observer observer(robot, plant.layout(), oc);
+  Observer observer(robot, plant.layout(), robustWithStanceCheck(pc.rate));
   const Eigen::Matrix3d R0 = plant.trueState().X_WB.linear();
   SensorFrame s;
   int down = 0, down_lost = 0, down_named = 0, bad_references = 0;
