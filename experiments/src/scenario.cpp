@@ -793,6 +793,43 @@ void validateScenario(Scenario* scenario, const RobotModel& robot) {
   }
 }
 
+namespace {
+
+// The sensor noise a scenario simulates: its preset with every per-channel override.
+NoiseConfig scenarioNoise(const ScenarioSensors& sensors) {
+  NoiseConfig noise;
+  noise.preset = sensors.noise == ScenarioSensors::Noise::kRealistic
+                     ? NoiseConfig::Preset::kRealistic
+                     : NoiseConfig::Preset::kNone;
+  const std::map<std::string, std::optional<double>*> channels{
+      {"encoder_resolution", &noise.encoder_resolution},
+      {"encoder_noise", &noise.encoder_noise},
+      {"velocity_noise", &noise.velocity_noise},
+      {"torque_noise", &noise.torque_noise},
+      {"torque_bias", &noise.torque_bias},
+      {"ft_force_noise", &noise.ft_force_noise},
+      {"ft_torque_noise", &noise.ft_torque_noise},
+      {"gyro_noise", &noise.gyro_noise},
+      {"accel_noise", &noise.accel_noise},
+      {"orientation_noise", &noise.orientation_noise},
+      {"velocity_cutoff", &noise.velocity_cutoff},
+      {"torque_gain_error", &noise.torque_gain_error},
+      {"ft_force_offset", &noise.ft_force_offset},
+      {"ft_torque_offset", &noise.ft_torque_offset},
+      {"ft_force_drift", &noise.ft_force_drift},
+      {"ft_torque_drift", &noise.ft_torque_drift},
+      {"gyro_bias", &noise.gyro_bias},
+      {"gyro_bias_walk", &noise.gyro_bias_walk},
+      {"accel_bias", &noise.accel_bias},
+      {"accel_bias_walk", &noise.accel_bias_walk},
+      {"ft_force_range", &noise.ft_force_range},
+      {"ft_torque_range", &noise.ft_torque_range}};
+  for (const auto& [name, value] : sensors.noise_overrides) *channels.at(name) = value;
+  return noise;
+}
+
+}  // namespace
+
 PlantConfig toPlantConfig(const Scenario& sc, const RobotModel& robot) {
   PlantConfig config;
   config.rate = sc.simulation.rate;
@@ -821,33 +858,7 @@ PlantConfig toPlantConfig(const Scenario& sc, const RobotModel& robot) {
     if (c.turn_to) f.turn_to = *c.turn_to;
     config.contacts.push_back(f);
   }
-  config.noise.preset = sc.sensors.noise == ScenarioSensors::Noise::kRealistic
-                            ? NoiseConfig::Preset::kRealistic
-                            : NoiseConfig::Preset::kNone;
-  const std::map<std::string, std::optional<double>*> channels{
-      {"encoder_resolution", &config.noise.encoder_resolution},
-      {"encoder_noise", &config.noise.encoder_noise},
-      {"velocity_noise", &config.noise.velocity_noise},
-      {"torque_noise", &config.noise.torque_noise},
-      {"torque_bias", &config.noise.torque_bias},
-      {"ft_force_noise", &config.noise.ft_force_noise},
-      {"ft_torque_noise", &config.noise.ft_torque_noise},
-      {"gyro_noise", &config.noise.gyro_noise},
-      {"accel_noise", &config.noise.accel_noise},
-      {"orientation_noise", &config.noise.orientation_noise},
-      {"velocity_cutoff", &config.noise.velocity_cutoff},
-      {"torque_gain_error", &config.noise.torque_gain_error},
-      {"ft_force_offset", &config.noise.ft_force_offset},
-      {"ft_torque_offset", &config.noise.ft_torque_offset},
-      {"ft_force_drift", &config.noise.ft_force_drift},
-      {"ft_torque_drift", &config.noise.ft_torque_drift},
-      {"gyro_bias", &config.noise.gyro_bias},
-      {"gyro_bias_walk", &config.noise.gyro_bias_walk},
-      {"accel_bias", &config.noise.accel_bias},
-      {"accel_bias_walk", &config.noise.accel_bias_walk},
-      {"ft_force_range", &config.noise.ft_force_range},
-      {"ft_torque_range", &config.noise.ft_torque_range}};
-  for (const auto& [name, value] : sc.sensors.noise_overrides) *channels.at(name) = value;
+  config.noise = scenarioNoise(sc.sensors);
   for (const auto& s : sc.robot.force_sensors) config.force_sensors.push_back({s.name, s.link});
   config.imu_frame = sc.robot.imu_link;
   return config;
@@ -879,13 +890,7 @@ mc::MultiContactConfig toMultiContactConfig(const Scenario& sc) {
     // Without a bound of its own: two standard deviations of the gain error the scenario's
     // sensors simulate (sensors.noise, its preset and a torque_gain_error override), 0 for exact
     // sensors, so that a scenario with the realistic preset gets no phantom contacts from it.
-    NoiseConfig noise;
-    noise.preset = sc.sensors.noise == ScenarioSensors::Noise::kRealistic
-                       ? NoiseConfig::Preset::kRealistic
-                       : NoiseConfig::Preset::kNone;
-    if (auto it = sc.sensors.noise_overrides.find("torque_gain_error");
-        it != sc.sensors.noise_overrides.end())
-      noise.torque_gain_error = it->second;
+    const NoiseConfig noise = scenarioNoise(sc.sensors);
     const double bound = 2.0 * noise.figures().torque_gain_error;
     if (bound < 1.0) {
       c.torque_gain_error = bound;
