@@ -29,7 +29,8 @@ TEST(Stance, ATopplingPushEndsInStanceLostWithNoLink) {
   pc.stabilizer.enabled = false;
   ExternalForce push;
   push.link = "torso_link";
-  push.p_L = Eigen::Vector3d(0.0, 0.0, 0.2);
+  // On the back of the torso's cover (within 0.2 mm), where a forward push enters it.
+  push.p_L = Eigen::Vector3d(-0.098, 0.0, 0.2);
   push.f = Eigen::Vector3d(60.0, 0.0, 0.0);  // 60 N forward at chest height: far too strong
   push.start = 0.5;
   push.ramp = 0.5;
@@ -81,7 +82,8 @@ TEST(Stance, AFallWithTheStabilizerOnLeavesFiniteReferencesAndStanceLost) {
   PlantConfig pc;
   ExternalForce push;
   push.link = "torso_link";
-  push.p_L = Eigen::Vector3d(0.0, 0.0, 0.2);
+  // On the front of the torso's cover, where a backward push enters it.
+  push.p_L = Eigen::Vector3d(0.0869, 0.0, 0.2);
   push.f = Eigen::Vector3d(-150.0, 0.0, 0.0);  // 150 N backward at chest height, for 1 s
   push.start = 0.5;
   push.end = 1.5;
