@@ -69,7 +69,7 @@ class GaussNewtonSolver final : public proprio::mc::Solver {
     H_.resize(n, n);
     step_.resize(n);
     trial_.resize(n);
-    ldlt_ = Eigen::LDLT<Eigen::MatrixXd>(n);
+    ldlt_.compute(Eigen::MatrixXd::Identity(n, n));  // sizes its storage: solve() allocates none
   }
 
   proprio::mc::SolveResult solve(const proprio::mc::DistributionProblem& problem,

@@ -120,6 +120,10 @@ XmlIndex preParse(const std::string& xml, const std::string& file) {
   };
   std::vector<MimicRef> mimics;
   std::set<std::string> children;
+  struct ParentRef {
+    std::string link, joint;
+  };
+  std::map<std::string, ParentRef> parent_of;  ///< child link -> its parent link and joint
   for (const TiXmlElement* e = robot->FirstChildElement("joint"); e;
        e = e->NextSiblingElement("joint")) {
     const std::string name = attribute(*e, "name");
@@ -148,6 +152,8 @@ XmlIndex preParse(const std::string& xml, const std::string& file) {
         throw LoadError(at(file, r->Row()) + ": link '" + link +
                         "' is the child of more than one joint (joint '" + name + "' again)");
     }
+    parent_of[attribute(*e->FirstChildElement("child"), "link")] = {
+        attribute(*e->FirstChildElement("parent"), "link"), name};
     if (const TiXmlElement* m = e->FirstChildElement("mimic"))
       mimics.push_back({name, attribute(*m, "joint"), m->Row()});
   }
@@ -170,6 +176,27 @@ XmlIndex preParse(const std::string& xml, const std::string& file) {
                         : at(file, index.linkLine(roots[1])) + ": link '" + roots[1] +
                               "': several root links (links that are no joint's child): " + list +
                               "; expected exactly one");
+  }
+  // One root and one parent each still lets joints close a loop away from the root (a -> b -> a).
+  // urdfdom would link such a loop with owning pointers both ways and leak it when it refuses.
+  std::set<std::string> tree{roots.front()};
+  for (const auto& l : links) {
+    std::vector<std::string> path;
+    std::string at_link = l;
+    while (!tree.count(at_link)) {
+      if (std::find(path.begin(), path.end(), at_link) != path.end()) {
+        std::string joints;
+        for (auto it = std::find(path.begin(), path.end(), at_link); it != path.end(); ++it)
+          joints += (joints.empty() ? "'" : ", '") + parent_of.at(*it).joint + "'";
+        throw LoadError(at(file, index.jointLine(parent_of.at(at_link).joint)) + ": link '" +
+                        at_link + "' is not connected to the root link '" + roots.front() +
+                        "': the joints " + joints +
+                        " make a loop (expected a tree: every link reached from the root)");
+      }
+      path.push_back(at_link);
+      at_link = parent_of.at(at_link).link;
+    }
+    tree.insert(path.begin(), path.end());
   }
   return index;
 }

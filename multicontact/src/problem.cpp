@@ -59,7 +59,7 @@ Eigen::Vector3d triangleNormal(const TriangleMesh& mesh, int t) {
 // ---------------------------------------------------------------------------------------------
 // BodySurfaces
 
-BodySurfaces::BodySurfaces(const RobotModel& robot) : robot_(&robot) {
+BodySurfaces::BodySurfaces(const RobotModel& robot) {
   const int n = static_cast<int>(robot.bodies.size());
   meshes_.assign(n, nullptr);
   queries_.resize(n);

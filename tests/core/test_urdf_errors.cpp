@@ -93,6 +93,34 @@ TEST(UrdfErrors, SeveralRootsAllNamed) {
   EXPECT_EQ(msg.find("'arm'"), std::string::npos) << msg;
 }
 
+// One root and one parent per link, but two joints close a loop away from the root. urdfdom
+// accepted it and leaked the loop (found by the URDF fuzzer under LeakSanitizer); it is refused
+// first, naming the joints of the loop.
+TEST(UrdfErrors, LoopAwayFromTheRootNamesItsJoints) {
+  std::string path;
+  const std::string msg = loadError(
+      "<robot name=\"r\">\n<link name=\"base\"/>\n<link name=\"a\"/>\n<link name=\"b\"/>\n"
+      "<link name=\"c\"/>\n"
+      "<joint name=\"ja\" type=\"fixed\"><parent link=\"b\"/><child link=\"a\"/></joint>\n"
+      "<joint name=\"jb\" type=\"fixed\"><parent link=\"a\"/><child link=\"b\"/></joint>\n"
+      "<joint name=\"jc\" type=\"fixed\"><parent link=\"a\"/><child link=\"c\"/></joint>\n"
+      "</robot>\n",
+      &path);
+  expectContains(msg, {path, "not connected to the root link 'base'", "make a loop"});
+  EXPECT_TRUE(msg.find("'ja', 'jb'") != std::string::npos ||
+              msg.find("'jb', 'ja'") != std::string::npos)
+      << msg;
+  EXPECT_EQ(msg.find("'jc'"), std::string::npos) << msg;
+}
+
+TEST(UrdfErrors, ALinkThatIsItsOwnParentIsALoop) {
+  const std::string msg = loadError(
+      "<robot name=\"r\">\n<link name=\"base\"/>\n<link name=\"a\"/>\n"
+      "<joint name=\"j\" type=\"fixed\"><parent link=\"a\"/><child link=\"a\"/></joint>\n"
+      "</robot>\n");
+  expectContains(msg, {":4: link 'a' is not connected to the root link 'base'", "'j' make a loop"});
+}
+
 TEST(UrdfErrors, MimicPointingNowhereNamesBothJoints) {
   std::string path;
   const std::string msg = loadError(

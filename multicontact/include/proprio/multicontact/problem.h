@@ -87,7 +87,6 @@ class BodySurfaces {
   double distanceToMesh(int body, const Eigen::Vector3d& p_B) const;
 
  private:
-  const RobotModel* robot_;
   std::vector<const TriangleMesh*> meshes_;  // per body; null without a surface
   std::vector<std::unique_ptr<MeshQuery>> queries_;
   mutable std::vector<LineCrossing> crossings_;  // reserved at construction
