@@ -1,5 +1,6 @@
 #include "proprio/experiments/inspect.h"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <iomanip>
@@ -23,6 +24,24 @@ std::map<std::string, std::string> weldingJoints(const RobotModel& model) {
   return out;
 }
 
+/// The axis-aligned box of a body's mesh in its own frame (empty without vertices): where on the
+/// link a scenario's contact point (given in that frame) can be.
+Eigen::AlignedBox3d meshBox(const Body& body) {
+  Eigen::AlignedBox3d box;
+  for (const auto& v : body.mesh_B.vertices) box.extend(v.cast<double>());
+  return box;
+}
+
+void printBox(const Eigen::AlignedBox3d& box, std::ostream& os) {
+  const auto range = [&](const char* axis, int i) {
+    os << " " << axis << " [" << box.min()[i] << ", " << box.max()[i] << "]";
+  };
+  os << "; mesh box in the link frame (m):";
+  range("x", 0);
+  range("y", 1);
+  range("z", 2);
+}
+
 void printBody(const RobotModel& model, int b, int depth,
                const std::map<std::string, std::string>& welds, std::ostream& os) {
   const Body& body = model.bodies[b];
@@ -39,7 +58,10 @@ void printBody(const RobotModel& model, int b, int depth,
     os << "] ";
   }
   os << body.name << "  " << body.inertia.mass << " kg, " << body.mesh_B.numTriangles()
-     << " triangles, " << body.hull_B.numTriangles() << " hull faces\n";
+     << " triangles, " << body.hull_B.numTriangles() << " hull faces";
+  const Eigen::AlignedBox3d box = meshBox(body);
+  if (!box.isEmpty()) printBox(box, os);
+  os << "\n";
   for (const auto& m : body.merged_links) {
     auto it = welds.find(m);
     os << indent << "    + " << m << " (fixed joint " << (it == welds.end() ? "?" : it->second)
@@ -87,7 +109,8 @@ std::string inspectText(const RobotModel& model) {
      << "  total mass " << s.total_mass << " kg; height " << s.height << " m (zero posture); "
      << s.triangles << " mesh triangles\n"
      << "  floating base: " << (model.floating_base ? "yes" : "no") << "\n\n"
-     << "kinematic tree ([joint: type, coordinate] body  mass, triangles, hull faces):\n";
+     << "kinematic tree ([joint: type, coordinate] body  mass, triangles, hull faces; the mesh's "
+        "box in the body frame, where contact points are given):\n";
   if (!model.bodies.empty()) printBody(model, 0, 0, weldingJoints(model), os);
   int minimal = 0;
   for (const auto& r : model.inertia_repairs)
@@ -126,11 +149,18 @@ std::string inspectJsonString(const RobotModel& model) {
   j["links"] = nlohmann::ordered_json::array();
   for (size_t b = 0; b < model.bodies.size(); ++b) {
     const Body& body = model.bodies[b];
+    const Eigen::AlignedBox3d box = meshBox(body);
+    const auto corner = [](const Eigen::Vector3d& v) {
+      return nlohmann::ordered_json{v.x(), v.y(), v.z()};
+    };
     j["links"].push_back(
         {{"name", body.name},
          {"mass", body.inertia.mass},
          {"triangles", body.mesh_B.numTriangles()},
          {"hull_faces", body.hull_B.numTriangles()},
+         {"mesh_box", box.isEmpty() ? nlohmann::ordered_json(nullptr)
+                                    : nlohmann::ordered_json{{"min", corner(box.min())},
+                                                             {"max", corner(box.max())}}},
          {"merged_links", body.merged_links},
          {"parent_joint", body.parent_joint >= 0
                               ? nlohmann::ordered_json(model.joints[body.parent_joint].name)

@@ -86,6 +86,24 @@ TEST(InspectCli, JvrcJson) {
     EXPECT_NEAR(link["mass"].get<double>(), model.bodies[b].inertia.mass, 1e-12);
     EXPECT_EQ(link["triangles"], model.bodies[b].mesh_B.numTriangles());
     EXPECT_EQ(link["hull_faces"], model.bodies[b].hull_B.numTriangles());
+    // The mesh box bounds every vertex in the body frame and is touched by some on each side.
+    const auto& vertices = model.bodies[b].mesh_B.vertices;
+    if (vertices.empty()) {
+      EXPECT_TRUE(link["mesh_box"].is_null()) << link["name"];
+      continue;
+    }
+    for (int i = 0; i < 3; ++i) {
+      const double lo = link["mesh_box"]["min"][i].get<double>();
+      const double hi = link["mesh_box"]["max"][i].get<double>();
+      bool touches_lo = false, touches_hi = false;
+      for (const auto& v : vertices) {
+        EXPECT_GE(v[i], lo - 1e-9) << link["name"];
+        EXPECT_LE(v[i], hi + 1e-9) << link["name"];
+        touches_lo = touches_lo || std::abs(v[i] - lo) < 1e-7;
+        touches_hi = touches_hi || std::abs(v[i] - hi) < 1e-7;
+      }
+      EXPECT_TRUE(touches_lo && touches_hi) << link["name"] << " axis " << i;
+    }
   }
 }
 
@@ -100,9 +118,9 @@ TEST(InspectCli, FixedBase) {
 TEST(InspectCli, TextForAPerson) {
   const CliRun r = runCli("inspect " + jvrcArgs());
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  for (const char* part :
-       {"robot jvrc1", "DoF 34", "62.4 kg", "floating base: yes", "[R_KNEE: revolute",
-        "mimics R_UTHUMB", "+ PELVIS_S (fixed joint waist)", "warnings: 0"})
+  for (const char* part : {"robot jvrc1", "DoF 34", "62.4 kg", "floating base: yes",
+                           "[R_KNEE: revolute", "mimics R_UTHUMB", "+ PELVIS_S (fixed joint waist)",
+                           "warnings: 0", "hull faces; mesh box in the link frame (m): x ["})
     EXPECT_NE(r.out.find(part), std::string::npos) << part << " not in:\n" << r.out;
 }
 
