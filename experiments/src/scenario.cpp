@@ -793,9 +793,6 @@ void validateScenario(Scenario* scenario, const RobotModel& robot) {
   }
 }
 
-namespace {
-
-// The sensor noise a scenario simulates: its preset with every per-channel override.
 NoiseConfig scenarioNoise(const ScenarioSensors& sensors) {
   NoiseConfig noise;
   noise.preset = sensors.noise == ScenarioSensors::Noise::kRealistic
@@ -827,8 +824,6 @@ NoiseConfig scenarioNoise(const ScenarioSensors& sensors) {
   for (const auto& [name, value] : sensors.noise_overrides) *channels.at(name) = value;
   return noise;
 }
-
-}  // namespace
 
 PlantConfig toPlantConfig(const Scenario& sc, const RobotModel& robot) {
   PlantConfig config;

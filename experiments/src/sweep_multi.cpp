@@ -2,8 +2,10 @@
 // the multi-contact estimator, with a solver from the registry (`solver: NAME`).
 
 #include <chrono>
+#include <cmath>
 #include <stdexcept>
 
+#include "proprio/experiments/csv.h"
 #include "proprio/multicontact/estimator.h"
 #include "proprio/solvers/registry.h"
 #include "sweep_internal.h"
@@ -65,24 +67,19 @@ double number(const std::string& key, const std::string& v) {
 
 }  // namespace
 
-std::unique_ptr<SweepEstimator> makeMultiSweepEstimator(const SweepEstimatorSpec& spec,
-                                                        const SweepEstimatorContext& ctx) {
-  if (spec.solver.empty())
-    throw std::invalid_argument(
-        "the multi-contact estimator needs a solver (solver: NAME; "
-        "registered: " +
-        [] {
-          std::string l;
-          for (const auto& s : solvers::registeredSolvers()) l += (l.empty() ? "" : ", ") + s;
-          return l;
-        }() +
-        ")");
+}  // namespace proprio::detail
+
+namespace proprio {
+
+mc::MultiContactConfig sweepMultiContactConfig(const SweepEstimatorSpec& spec,
+                                               const SweepEstimatorContext& ctx) {
   mc::MultiContactConfig c;
   // A time budget makes a solve depend on the machine's speed; a sweep is reproducible without.
   c.solver.time_budget_ms = 0.0;
+  bool gain_given = false;
   for (const auto& [key, v] : spec.options) {
     if (key == "max_contacts") {
-      c.max_contacts = static_cast<int>(number(key, v));
+      c.max_contacts = static_cast<int>(detail::number(key, v));
     } else if (key == "direction") {
       if (v != "push" && v != "pull" && v != "either")
         throw std::invalid_argument("multicontact.direction: expected push, pull or either, got '" +
@@ -96,30 +93,65 @@ std::unique_ptr<SweepEstimator> makeMultiSweepEstimator(const SweepEstimatorSpec
                                     v + "'");
       c.friction_cone = v == "true";
     } else if (key == "mu") {
-      c.mu = number(key, v);
+      c.mu = detail::number(key, v);
     } else if (key == "regularization") {
-      c.regularization = number(key, v);
+      c.regularization = detail::number(key, v);
     } else if (key == "rank_tolerance") {
-      c.rank_tolerance = number(key, v);
+      c.rank_tolerance = detail::number(key, v);
     } else if (key == "base_moment_arm") {
-      c.base_moment_arm = number(key, v);
+      c.base_moment_arm = detail::number(key, v);
     } else if (key == "surface_rounds") {
-      c.surface_rounds = static_cast<int>(number(key, v));
+      c.surface_rounds = static_cast<int>(detail::number(key, v));
     } else if (key == "max_iterations") {
-      c.solver.max_iterations = static_cast<int>(number(key, v));
+      c.solver.max_iterations = static_cast<int>(detail::number(key, v));
     } else if (key == "tolerance") {
-      c.solver.tolerance = number(key, v);
+      c.solver.tolerance = detail::number(key, v);
     } else if (key == "time_budget_ms") {
-      c.solver.time_budget_ms = number(key, v);
+      c.solver.time_budget_ms = detail::number(key, v);
+    } else if (key == "torque_gain_error") {
+      c.torque_gain_error = detail::number(key, v);
+      if (c.torque_gain_error < 0.0 || c.torque_gain_error >= 1.0)
+        throw std::invalid_argument(
+            "multicontact.torque_gain_error: expected a fraction in [0, 1), got " + v);
+      gain_given = true;
     } else {
       throw std::invalid_argument(
           "multicontact." + key +
           ": unknown key (multicontact takes max_contacts, direction, friction_cone, mu, "
           "regularization, rank_tolerance, base_moment_arm, surface_rounds, max_iterations, "
-          "tolerance, time_budget_ms)");
+          "tolerance, time_budget_ms, torque_gain_error)");
     }
   }
-  return std::make_unique<MultiEstimator>(spec, ctx, c);
+  if (!gain_given) {
+    // As a scenario: two standard deviations of the gain error the trials' sensors simulate.
+    const double bound = 2.0 * ctx.torque_gain_error;
+    if (!(bound < 1.0))
+      throw std::invalid_argument(
+          "the default of multicontact.torque_gain_error, two standard deviations of the "
+          "simulated gain error (sensors.noise.torque_gain_error), is " +
+          formatNumber(bound) + ", expected below 1 (hint: set multicontact.torque_gain_error)");
+    c.torque_gain_error = bound;
+  }
+  return c;
+}
+
+}  // namespace proprio
+
+namespace proprio::detail {
+
+std::unique_ptr<SweepEstimator> makeMultiSweepEstimator(const SweepEstimatorSpec& spec,
+                                                        const SweepEstimatorContext& ctx) {
+  if (spec.solver.empty())
+    throw std::invalid_argument(
+        "the multi-contact estimator needs a solver (solver: NAME; "
+        "registered: " +
+        [] {
+          std::string l;
+          for (const auto& s : solvers::registeredSolvers()) l += (l.empty() ? "" : ", ") + s;
+          return l;
+        }() +
+        ")");
+  return std::make_unique<MultiEstimator>(spec, ctx, sweepMultiContactConfig(spec, ctx));
 }
 
 }  // namespace proprio::detail

@@ -151,7 +151,8 @@ class World {
     for (const auto& s : sc.robot.force_sensors) layout.force_sensors.push_back({s.name, s.link});
     layout.imu_frame = sc.robot.imu_link;
     for (const auto& s : layout.force_sensors) foot_bodies.push_back(robot.frame(s.frame).body);
-    setupNoise();
+    noise_config = scenarioNoise(sc.sensors);
+    noise = noise_config.figures();
     setupCandidates();
     setupPostures();
     setupFriction();
@@ -162,7 +163,8 @@ class World {
   RobotModel robot, observer_model;
   std::unique_ptr<Multibody> mb;
   SensorLayout layout;
-  NoiseFigures noise;
+  NoiseConfig noise_config;  ///< the plant's (sensors.noise: preset and overrides)
+  NoiseFigures noise;        ///< its figures (the static frames' noise)
   std::vector<int> foot_bodies;
   std::vector<int> candidates;
   std::vector<double> candidate_area;        // by candidate
@@ -177,26 +179,6 @@ class World {
   std::map<std::string, JointFriction> plant_friction;
 
  private:
-  void setupNoise() {
-    NoiseConfig n;
-    n.preset = sc.sensors.noise == ScenarioSensors::Noise::kRealistic
-                   ? NoiseConfig::Preset::kRealistic
-                   : NoiseConfig::Preset::kNone;
-    const std::map<std::string, std::optional<double>*> channels{
-        {"encoder_resolution", &n.encoder_resolution},
-        {"encoder_noise", &n.encoder_noise},
-        {"velocity_noise", &n.velocity_noise},
-        {"torque_noise", &n.torque_noise},
-        {"torque_bias", &n.torque_bias},
-        {"ft_force_noise", &n.ft_force_noise},
-        {"ft_torque_noise", &n.ft_torque_noise},
-        {"gyro_noise", &n.gyro_noise},
-        {"accel_noise", &n.accel_noise},
-        {"orientation_noise", &n.orientation_noise}};
-    for (const auto& [name, value] : sc.sensors.noise_overrides) *channels.at(name) = value;
-    noise = n.figures();
-  }
-
   void setupCandidates() {
     const int nb = static_cast<int>(robot.bodies.size());
     tri_cdf.resize(nb);
@@ -409,6 +391,8 @@ class Worker {
     ctx.layout = &w_.layout;
     ctx.rate = sw_.rate;
     ctx.held = sw_.mode == Sweep::Mode::kStatic;
+    // The plant simulates the motor torques' gain error; the static frames carry none.
+    ctx.torque_gain_error = ctx.held ? 0.0 : w_.noise.torque_gain_error;
     for (const auto& spec : specs) estimators_.push_back(makeSweepEstimator(spec, ctx));
     outputs_.resize(specs.size());
     for (auto& o : outputs_) o.contacts.reserve(16);
@@ -739,20 +723,7 @@ class Worker {
     for (Eigen::Index i = 0; i < t.q.size(); ++i)
       if (t.q[i] != 0.0) pc.posture[w_.robot.joints[w_.robot.jointOfCoordinate(i)].name] = t.q[i];
     pc.joint_friction = w_.plant_friction;
-    pc.noise.preset = w_.sc.sensors.noise == ScenarioSensors::Noise::kRealistic
-                          ? NoiseConfig::Preset::kRealistic
-                          : NoiseConfig::Preset::kNone;
-    const NoiseFigures& nf = w_.noise;
-    pc.noise.encoder_resolution = nf.encoder_resolution;
-    pc.noise.encoder_noise = nf.encoder_noise;
-    pc.noise.velocity_noise = nf.velocity_noise;
-    pc.noise.torque_noise = nf.torque_noise;
-    pc.noise.torque_bias = nf.torque_bias;
-    pc.noise.ft_force_noise = nf.ft_force_noise;
-    pc.noise.ft_torque_noise = nf.ft_torque_noise;
-    pc.noise.gyro_noise = nf.gyro_noise;
-    pc.noise.accel_noise = nf.accel_noise;
-    pc.noise.orientation_noise = nf.orientation_noise;
+    pc.noise = w_.noise_config;
     pc.force_sensors = w_.layout.force_sensors;
     pc.imu_frame = w_.layout.imu_frame;
     const double hold_start = sw_.quiet + sw_.ramp, hold_end = hold_start + sw_.hold;

@@ -392,6 +392,72 @@ estimators:
   EXPECT_GT(isolated["multi"], isolated["single"]);
 }
 
+// The multi estimator's torque_gain_error defaults, as a scenario's, to twice the gain error the
+// trials' sensors simulate; an explicit value, 0 included, wins.
+TEST(Sweep, MultiTorqueGainErrorDefaultsToTwiceTheSimulatedGainError) {
+  SweepEstimatorSpec spec;
+  spec.type = "multi";
+  SweepEstimatorContext ctx;
+  ctx.torque_gain_error = 0.05;
+  EXPECT_DOUBLE_EQ(sweepMultiContactConfig(spec, ctx).torque_gain_error, 0.1);
+  spec.options["torque_gain_error"] = "0";
+  EXPECT_EQ(sweepMultiContactConfig(spec, ctx).torque_gain_error, 0.0);
+  spec.options["torque_gain_error"] = "0.03";
+  EXPECT_DOUBLE_EQ(sweepMultiContactConfig(spec, ctx).torque_gain_error, 0.03);
+  spec.options["torque_gain_error"] = "1.5";
+  try {
+    sweepMultiContactConfig(spec, ctx);
+    ADD_FAILURE() << "a gain error of 150 % accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("multicontact.torque_gain_error"), std::string::npos)
+        << e.what();
+  }
+  spec.options.clear();
+  ctx.torque_gain_error = 0.6;
+  EXPECT_THROW(sweepMultiContactConfig(spec, ctx), std::invalid_argument);
+}
+
+// What the sweep tells its estimators: the plant's gain error from sensors.noise (its preset or
+// an override) in dynamic mode, none in static mode (its frames carry no gain error). A probe
+// estimator records the multi configuration it would get.
+std::vector<double> g_probed_gain;
+class GainProbe : public SweepEstimator {
+ public:
+  void reset() override {}
+  void update(const SensorFrame&, SweepOutput* out) override { out->detected = false; }
+};
+
+TEST(Sweep, MultiTorqueGainErrorDefaultFollowsTheSweepsNoise) {
+  registerSweepEstimator(
+      "gainprobe", [](const SweepEstimatorSpec& spec, const SweepEstimatorContext& ctx) {
+        g_probed_gain.push_back(sweepMultiContactConfig(spec, ctx).torque_gain_error);
+        return std::unique_ptr<SweepEstimator>(new GainProbe);
+      });
+  const std::string dir = test::makeTempDir("sweep-gain");
+  const auto probe = [&](const std::string& mode, const std::string& sensors,
+                         const std::string& multicontact) {
+    g_probed_gain.clear();
+    const std::string path =
+        writeSweep(dir, sweepText("trials: 1\nmode: " + mode +
+                                  "\ncontacts: {links: [\"*elbow_link\"]}\n" + sensors +
+                                  "dynamic: {settle: 0.05, quiet: 0.02, ramp: 0.02, hold: 0.02}\n"
+                                  "estimators:\n  - {type: gainprobe" +
+                                  multicontact + "}\n"));
+    const SweepResult r = run(path, dir + "/out");
+    EXPECT_TRUE(r.complete);
+    EXPECT_EQ(g_probed_gain.size(), 1u);
+    return g_probed_gain.empty() ? -1.0 : g_probed_gain.front();
+  };
+  const std::string realistic = "sensors: {noise: realistic}\n";
+  EXPECT_DOUBLE_EQ(probe("dynamic", realistic, ""), 0.1);
+  EXPECT_EQ(probe("dynamic", realistic, ", multicontact: {torque_gain_error: 0}"), 0.0);
+  EXPECT_EQ(probe("dynamic", "", ""), 0.0);
+  EXPECT_DOUBLE_EQ(
+      probe("dynamic", "sensors: {noise: {preset: realistic, torque_gain_error: 0.02}}\n", ""),
+      0.04);
+  EXPECT_EQ(probe("static", realistic, ""), 0.0);
+}
+
 TEST(Sweep, DynamicTrialsRunThePlant) {
   const std::string dir = test::makeTempDir("sweep-dynamic");
   const std::string path = writeSweep(dir, sweepText(R"(trials: 2

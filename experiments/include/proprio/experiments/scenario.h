@@ -170,6 +170,10 @@ struct Scenario {
 /// The noise channels `sensors.noise` accepts as overrides (the fields of NoiseFigures).
 const std::vector<std::string>& noiseChannels();
 
+/// The sensor noise `sensors:` simulates: its preset with every per-channel override (the plant's
+/// NoiseConfig; the sweep's too).
+NoiseConfig scenarioNoise(const ScenarioSensors& sensors);
+
 /// The plant configuration of a validated scenario (`joint_friction: {"*": ...}` expanded over
 /// the robot's joints). Model error is not part of it: the caller gives
 /// perturbModel(robot, simulation.model_error, simulation.seed) to the observer only.

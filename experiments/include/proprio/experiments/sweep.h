@@ -119,7 +119,18 @@ struct SweepEstimatorContext {
   /// Static mode: the robot is held at its posture, it does not stand on its own, so the
   /// observer's stance check (ObserverConfig::stance_check) is off.
   bool held = false;
+  /// Standard deviation of the motor torques' relative gain error the trials' sensors simulate
+  /// (dynamic mode: the plant's, from `sensors.noise`, 0.05 for the realistic preset; static
+  /// frames carry none: 0). The multi estimator's torque_gain_error defaults to twice it.
+  double torque_gain_error = 0.0;
 };
+
+/// The multi estimator's configuration from its `multicontact:` keys (docs/sweep.md): the time
+/// budget off unless given, and without `torque_gain_error` twice context.torque_gain_error, as a
+/// scenario's default (an explicit value, 0 included, wins).
+/// @throws std::invalid_argument naming a bad key or value, or a default of 1 or more.
+mc::MultiContactConfig sweepMultiContactConfig(const SweepEstimatorSpec& spec,
+                                               const SweepEstimatorContext& context);
 
 /// The plug-in point of the sweep: any estimator that reads SensorFrames and returns contacts.
 /// `single` (the core Observer) and `multi` (the multi-contact estimator over a solver) are two;
