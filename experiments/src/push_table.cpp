@@ -73,6 +73,35 @@ std::vector<ExternalForce> pushForces(const RobotModel& robot, const PushCase& c
   return out;
 }
 
+void PlantMotion::soles(const Plant& plant, const RobotState& x,
+                        std::vector<Eigen::Vector3d>* p_W) const {
+  const std::vector<Eigen::Isometry3d> X_RB = plant.robot().bodyPosesInRoot(x.q);
+  p_W->clear();
+  for (size_t k = 0; k < plant.footBodies().size(); ++k)
+    for (const Eigen::Vector3d& v : plant.footPoints(static_cast<int>(k)))
+      p_W->push_back(x.X_WB * X_RB[plant.footBodies()[k]] * v);
+}
+
+void PlantMotion::start(const Plant& plant) {
+  const RobotState x = plant.trueState();
+  soles(plant, x, &p0_);
+  R0_ = x.X_WB.linear();
+  max_tilt_rad = max_sole_motion_m = max_sole_lift_m = max_sole_slip_m = 0.0;
+}
+
+void PlantMotion::sample(const Plant& plant) {
+  const RobotState x = plant.trueState();
+  max_tilt_rad =
+      std::max(max_tilt_rad, Eigen::AngleAxisd(R0_.transpose() * x.X_WB.linear()).angle());
+  soles(plant, x, &p_);
+  for (size_t i = 0; i < p_.size() && i < p0_.size(); ++i) {
+    const Eigen::Vector3d d = p_[i] - p0_[i];
+    max_sole_motion_m = std::max(max_sole_motion_m, d.norm());
+    max_sole_lift_m = std::max(max_sole_lift_m, d.z());
+    max_sole_slip_m = std::max(max_sole_slip_m, d.head<2>().norm());
+  }
+}
+
 PushResult runPush(const RobotModel& robot, const PushCase& c) {
   PlantConfig config = c.base;
   config.posture = c.posture;
@@ -80,36 +109,22 @@ PushResult runPush(const RobotModel& robot, const PushCase& c) {
   config.contacts = pushForces(robot, c);
   const auto t0 = std::chrono::steady_clock::now();
   Plant plant(robot, config);
-  const auto soles = [&](std::vector<Eigen::Vector3d>* p) {
-    const RobotState x = plant.trueState();
-    const std::vector<Eigen::Isometry3d> X_RB = robot.bodyPosesInRoot(x.q);
-    p->clear();
-    for (size_t k = 0; k < plant.footBodies().size(); ++k)
-      for (const Eigen::Vector3d& v : plant.footPoints(static_cast<int>(k)))
-        p->push_back(x.X_WB * X_RB[plant.footBodies()[k]] * v);
-  };
-  std::vector<Eigen::Vector3d> p0, p;
-  soles(&p0);
-  const Eigen::Matrix3d R0 = plant.trueState().X_WB.linear();
+  PlantMotion motion;
+  motion.start(plant);
   PushResult r;
   const double t_end = c.start_s + c.ramp_s + c.hold_s;
   while (plant.time() < t_end) {
     plant.step(nullptr, nullptr);
-    const RobotState x = plant.trueState();
-    r.max_tilt_rad =
-        std::max(r.max_tilt_rad, Eigen::AngleAxisd(R0.transpose() * x.X_WB.linear()).angle());
-    soles(&p);
-    for (size_t i = 0; i < p.size(); ++i) {
-      const Eigen::Vector3d d = p[i] - p0[i];
-      r.max_sole_motion_m = std::max(r.max_sole_motion_m, d.norm());
-      r.max_sole_lift_m = std::max(r.max_sole_lift_m, d.z());
-      r.max_sole_slip_m = std::max(r.max_sole_slip_m, d.head<2>().norm());
-    }
-    if (r.max_tilt_rad > 0.5) {
+    motion.sample(plant);
+    if (motion.max_tilt_rad > 0.5) {
       r.fell = true;
       break;
     }
   }
+  r.max_tilt_rad = motion.max_tilt_rad;
+  r.max_sole_motion_m = motion.max_sole_motion_m;
+  r.max_sole_lift_m = motion.max_sole_lift_m;
+  r.max_sole_slip_m = motion.max_sole_slip_m;
   r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return r;
 }

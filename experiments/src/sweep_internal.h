@@ -5,6 +5,7 @@
 
 #include <Eigen/Core>
 #include <iosfwd>
+#include <limits>
 #include <map>
 #include <memory>
 #include <string>
@@ -41,6 +42,12 @@ struct SweepRow {
   std::string cause;  ///< ok, not_detected, wrong_link, line_missed, not_identifiable, stance_lost,
                       ///< error, invalid_trial
   int iterations = 0;
+  /// Dynamic mode, per trial: what the plant really did over the hold (from the run's start):
+  /// the largest base tilt (degrees) and the largest lift and slip of a sole point (mm); NaN in
+  /// static mode and for an invalid trial.
+  double plant_tilt_deg = std::numeric_limits<double>::quiet_NaN();
+  double plant_lift_mm = std::numeric_limits<double>::quiet_NaN();
+  double plant_slip_mm = std::numeric_limits<double>::quiet_NaN();
   std::string note;  ///< the error message (no commas or newlines)
 
   std::string csvLine() const;

@@ -26,8 +26,10 @@ namespace fs = std::filesystem;
 
 const char* const kSweepResultsHeader =
     "trial,robot,mode,count,contact,posture,link,px,py,pz,fx,fy,fz,estimator,est_link,"
-    "force_error,point_error,isolated,found,identifiable,cause,iterations,note\n";
+    "force_error,point_error,isolated,found,identifiable,cause,iterations,plant_tilt_deg,"
+    "plant_lift_mm,plant_slip_mm,note\n";
 const char* const kSweepTimingHeader = "trial,estimator,seconds\n";
+constexpr size_t kResultsColumns = 26;
 
 namespace {
 
@@ -57,11 +59,28 @@ const std::vector<std::string>& failureCauses() {
   return causes;
 }
 
+/// The plant's truth against the stance-lost verdict (dynamic mode): the robot really moved on its
+/// feet when over the hold its base tilted more than kPlantTiltBoundDeg from the run's start, or a
+/// sole point lifted or slipped more than kPlantSoleBoundMm (issue 8's bound for a push the robot
+/// holds).
+constexpr double kPlantTiltBoundDeg = 2.0;
+constexpr double kPlantSoleBoundMm = 2.0;
+
+bool hasPlantTruth(const SweepRow& r) { return std::isfinite(r.plant_tilt_deg); }
+
+bool plantMoved(const SweepRow& r) {
+  return r.plant_tilt_deg > kPlantTiltBoundDeg || r.plant_lift_mm > kPlantSoleBoundMm ||
+         r.plant_slip_mm > kPlantSoleBoundMm;
+}
+
 /// Per contact count and estimator.
 struct Group {
   int contacts = 0, isolated = 0, found = 0;
   std::vector<double> force, point, time;
   std::map<std::string, int> causes;
+  /// Rows with the plant's truth (dynamic); of those: stance lost while the plant moved, stance
+  /// lost while it stood still (a false verdict), and the plant moved without a stance-lost row.
+  int with_plant = 0, lost_moved = 0, lost_still = 0, moved_not_lost = 0;
 };
 
 struct Summary {
@@ -88,6 +107,13 @@ Summary summarize(const std::vector<SweepRow>& rows, const std::vector<SweepTimi
     if (std::isfinite(r.force_error)) g.force.push_back(r.force_error);
     if (std::isfinite(r.point_error)) g.point.push_back(r.point_error);
     if (r.cause != "ok") ++g.causes[r.cause];
+    if (hasPlantTruth(r)) {
+      ++g.with_plant;
+      const bool lost = r.cause == "stance_lost", moved = plantMoved(r);
+      g.lost_moved += lost && moved;
+      g.lost_still += lost && !moved;
+      g.moved_not_lost += moved && !lost;
+    }
   }
   s.invalid_trials = static_cast<int>(invalid.size());
   for (const auto& t : timing) {
@@ -145,6 +171,28 @@ std::string summaryMarkdown(const SweepMeta& meta, const Summary& s,
       }
       out << " |\n";
     }
+  bool plant = false;
+  for (const auto& [key, g] : s.groups) plant |= g.with_plant > 0;
+  if (!plant) return out.str();
+  out << "\nStance lost against the plant's truth: the robot really moved on its feet when over "
+         "the "
+         "hold its base tilted more than "
+      << kPlantTiltBoundDeg << " deg or a sole point lifted or slipped more than "
+      << kPlantSoleBoundMm
+      << " mm (results.csv: plant_tilt_deg, plant_lift_mm, plant_slip_mm); a stance-lost verdict "
+         "while it stood still is a false verdict.\n\n";
+  out << "| contacts | estimator | rows | stance lost | plant moved | plant stood still (false "
+         "verdict) | plant moved, no stance lost |\n";
+  out << "|---:|---|---:|---:|---:|---:|---:|\n";
+  for (int c : counts)
+    for (const auto& e : estimators) {
+      const auto it = s.groups.find({c, e});
+      if (it == s.groups.end() || it->second.with_plant == 0) continue;
+      const Group& g = it->second;
+      out << "| " << c << " | " << e << " | " << g.with_plant << " | "
+          << g.lost_moved + g.lost_still << " | " << g.lost_moved << " | " << g.lost_still << " | "
+          << g.moved_not_lost << " |\n";
+    }
   return out.str();
 }
 
@@ -174,6 +222,11 @@ nlohmann::json summaryJson(const SweepMeta& meta, const Summary& s,
          {"time_s",
           {{"median", orNull(percentile(g.time, 0.5))}, {"p99", orNull(percentile(g.time, 0.99))}}},
          {"failures", failures}});
+    if (g.with_plant > 0)
+      groups.back()["stance_lost_vs_plant"] = {{"rows", g.with_plant},
+                                               {"plant_moved", g.lost_moved},
+                                               {"plant_still", g.lost_still},
+                                               {"plant_moved_not_lost", g.moved_not_lost}};
   }
   // Isolation rate per true link and estimator (the isolability map's data).
   std::map<std::string, std::map<std::string, std::pair<int, int>>> links;
@@ -195,6 +248,7 @@ nlohmann::json summaryJson(const SweepMeta& meta, const Summary& s,
           {"trials_done", s.trials.size()},
           {"complete", meta.complete},
           {"invalid_trials", s.invalid_trials},
+          {"plant_bounds", {{"tilt_deg", kPlantTiltBoundDeg}, {"sole_mm", kPlantSoleBoundMm}}},
           {"groups", groups},
           {"links", link_json}};
 }
@@ -251,7 +305,11 @@ std::string SweepRow::csvLine() const {
   l += isolated ? ",1" : ",0";
   l += found ? ",1" : ",0";
   l += identifiable ? ",1," : ",0,";
-  l += cause + ',' + std::to_string(iterations) + ',' + note + '\n';
+  l += cause + ',' + std::to_string(iterations);
+  field(&l, plant_tilt_deg);
+  field(&l, plant_lift_mm);
+  field(&l, plant_slip_mm);
+  l += ',' + note + '\n';
   return l;
 }
 
@@ -351,9 +409,10 @@ void readSweepOutputs(const std::string& dir, SweepMeta* meta, std::vector<Sweep
   const auto num = [](const std::string& s) { return s.empty() ? kNaN : std::stod(s); };
   for (size_t i = 0; i < results.rows.size(); ++i) {
     const auto& f = results.rows[i];
-    if (f.size() != 23)
+    if (f.size() != kResultsColumns)
       throw SweepError((d / "results.csv").string() + ": row " + std::to_string(i + 2) + " has " +
-                       std::to_string(f.size()) + " fields, expected 23");
+                       std::to_string(f.size()) + " fields, expected " +
+                       std::to_string(kResultsColumns));
     SweepRow r;
     try {
       r.trial = std::stoi(f[0]);
@@ -373,7 +432,10 @@ void readSweepOutputs(const std::string& dir, SweepMeta* meta, std::vector<Sweep
       r.identifiable = f[19] == "1";
       r.cause = f[20];
       r.iterations = std::stoi(f[21]);
-      r.note = f[22];
+      r.plant_tilt_deg = num(f[22]);
+      r.plant_lift_mm = num(f[23]);
+      r.plant_slip_mm = num(f[24]);
+      r.note = f[25];
     } catch (const std::exception&) {
       throw SweepError((d / "results.csv").string() + ": row " + std::to_string(i + 2) +
                        ": a number field does not read as a number");

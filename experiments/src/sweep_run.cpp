@@ -22,6 +22,7 @@
 #include "proprio/core/plant.h"
 #include "proprio/core/urdf_loader.h"
 #include "proprio/experiments/csv.h"
+#include "proprio/experiments/push_table.h"
 #include "proprio/experiments/sweep.h"
 #include "scenario_yaml.h"
 #include "sweep_internal.h"
@@ -130,6 +131,8 @@ struct Trial {
   Eigen::Isometry3d X_WB = Eigen::Isometry3d::Identity();
   std::vector<TrueContact> contacts;
   std::string invalid;  // why no valid trial could be drawn
+  // Dynamic mode: what the plant really did over the hold, from the run's start (PlantMotion).
+  double plant_tilt_deg = kNaN, plant_lift_mm = kNaN, plant_slip_mm = kNaN;
 };
 
 class World {
@@ -413,7 +416,7 @@ class Worker {
       if (sw_.mode == Sweep::Mode::kStatic) {
         runStatic(trial, &rng, &tallies);
       } else {
-        runDynamic(trial, &tallies);
+        runDynamic(&trial, &tallies);
       }
     }
     emit(trial, tallies, rows, timing);
@@ -715,7 +718,8 @@ class Worker {
     }
   }
 
-  void runDynamic(const Trial& t, std::vector<Tally>* tallies) {
+  void runDynamic(Trial* trial, std::vector<Tally>* tallies) {
+    const Trial& t = *trial;
     PlantConfig pc;
     pc.rate = sw_.rate;
     pc.seed = trialSeed(sw_.seed, static_cast<std::uint64_t>(t.index)) ^ 0x5bd1e995ULL;
@@ -755,6 +759,8 @@ class Worker {
         plant_ptr = plants_.emplace(t.posture, std::move(own)).first->second.get();
     }
     Plant& plant = *plant_ptr;
+    PlantMotion motion;
+    motion.start(plant);
     for (auto& e : estimators_) e->reset();
     std::vector<char> failed(estimators_.size(), 0);
     const int n = static_cast<int>(std::llround(hold_end * sw_.rate));
@@ -765,6 +771,7 @@ class Worker {
       plant.step(&frame, &truth);
       if (k == 0) z0 = truth.X_WB.translation().z();
       const bool scored = frame.t >= hold_start - 1e-9;
+      if (scored) motion.sample(plant);
       for (size_t e = 0; e < estimators_.size(); ++e) {
         if (failed[e]) continue;
         Tally& tally = (*tallies)[e];
@@ -783,6 +790,9 @@ class Worker {
       }
     }
     simulated_ += n / sw_.rate;
+    trial->plant_tilt_deg = motion.max_tilt_rad * 180.0 / M_PI;
+    trial->plant_lift_mm = 1e3 * motion.max_sole_lift_m;
+    trial->plant_slip_mm = 1e3 * motion.max_sole_slip_m;
     if (std::abs(truth.X_WB.translation().z() - z0) > 0.05)
       throw std::runtime_error("the robot fell (its base moved " +
                                formatNumber(truth.X_WB.translation().z() - z0) + " m)");
@@ -798,6 +808,9 @@ class Worker {
       r.count = t.count;
       r.contact = c;
       r.posture = t.posture;
+      r.plant_tilt_deg = t.plant_tilt_deg;
+      r.plant_lift_mm = t.plant_lift_mm;
+      r.plant_slip_mm = t.plant_slip_mm;
       if (c < static_cast<int>(t.contacts.size())) {
         r.link = w_.robot.bodies[t.contacts[c].body].name;
         r.p_L = t.contacts[c].p_BC;

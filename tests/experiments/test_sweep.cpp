@@ -358,7 +358,7 @@ TEST(Sweep, InterruptLeavesAValidPartialResult) {
   ASSERT_TRUE(WIFEXITED(status));
   EXPECT_EQ(WEXITSTATUS(status), 130) << test::readFile(dir + "/log.txt");
   const CsvTable t = readCsv(dir + "/out/results.csv");
-  EXPECT_EQ(t.columns.size(), 23u);
+  EXPECT_EQ(t.columns.size(), 26u);
   EXPECT_NE(test::readFile(dir + "/out/sweep.json").find("\"complete\": false"), std::string::npos);
   EXPECT_NE(test::readFile(dir + "/log.txt").find("PARTIAL"), std::string::npos);
 }
@@ -458,22 +458,29 @@ TEST(Sweep, MultiTorqueGainErrorDefaultFollowsTheSweepsNoise) {
   EXPECT_EQ(probe("static", realistic, ""), 0.0);
 }
 
-TEST(Sweep, DynamicTrialsRunThePlant) {
-  const std::string dir = test::makeTempDir("sweep-dynamic");
-  const std::string path = writeSweep(dir, sweepText(R"(trials: 2
+std::string dynamicElbowSweep(const std::string& force) {
+  return sweepText(R"(trials: 2
 seed: 5
 mode: dynamic
 contacts:
   links: ["*elbow_link"]
-  force: {min: 20, max: 30}
+  force: )" + force +
+                   R"(
 postures:
   named:
     arms_forward: {r_shoulder_pitch: -0.5, l_shoulder_pitch: -0.5, r_elbow: -0.5, l_elbow: -0.5}
 dynamic: {settle: 0.3, quiet: 0.2, ramp: 0.1, hold: 0.3}
 estimators:
   - {name: robust, type: single, observer: {isolation: robust, selection: push}}
-)"));
-  const SweepResult r = run(path, dir + "/out");
+)");
+}
+
+// Each dynamic row carries what the plant really did over the hold (base tilt, sole lift and
+// slip, from the run's start): without a push the robot stands still, a 20-30 N push on an
+// elbow moves it measurably (the soles' compliance), and static rows have no plant.
+TEST(Sweep, DynamicTrialsRunThePlant) {
+  const std::string dir = test::makeTempDir("sweep-dynamic");
+  const SweepResult r = run(writeSweep(dir, dynamicElbowSweep("{min: 20, max: 30}")), dir + "/out");
   EXPECT_TRUE(r.complete);
   const CsvTable t = readCsv(dir + "/out/results.csv");
   ASSERT_EQ(t.rows.size(), 2u);
@@ -481,7 +488,69 @@ estimators:
     EXPECT_EQ(t.text(i, "mode"), "dynamic");
     EXPECT_EQ(t.text(i, "isolated"), "1") << t.text(i, "cause") << " " << t.text(i, "note");
     EXPECT_LT(t.number(i, "force_error"), 3.0);
+    EXPECT_GT(t.number(i, "plant_tilt_deg"), 0.05) << i;
+    EXPECT_LT(t.number(i, "plant_tilt_deg"), 5.0) << i;
+    EXPECT_GT(t.number(i, "plant_lift_mm") + t.number(i, "plant_slip_mm"), 0.1) << i;
+    EXPECT_LT(t.number(i, "plant_slip_mm"), 20.0) << i;
   }
+  const SweepResult still =
+      run(writeSweep(dir, dynamicElbowSweep("{min: 0.01, max: 0.02}")), dir + "/still");
+  EXPECT_TRUE(still.complete);
+  const CsvTable s = readCsv(dir + "/still/results.csv");
+  ASSERT_EQ(s.rows.size(), 2u);
+  for (size_t i = 0; i < s.rows.size(); ++i) {
+    EXPECT_LT(s.number(i, "plant_tilt_deg"), 0.1) << i;
+    EXPECT_LT(s.number(i, "plant_lift_mm"), 0.2) << i;
+    EXPECT_LT(s.number(i, "plant_slip_mm"), 0.2) << i;
+    EXPECT_LT(s.number(i, "plant_tilt_deg"), t.number(i, "plant_tilt_deg")) << i;
+  }
+  const std::string md = test::readFile(dir + "/out/summary.md");
+  EXPECT_NE(md.find("Stance lost against the plant's truth"), std::string::npos) << md;
+  const std::string static_dir = dir + "/static";
+  run(writeSweep(dir, sweepText(kStatic)), static_dir);
+  const CsvTable st = readCsv(static_dir + "/results.csv");
+  for (size_t i = 0; i < st.rows.size(); ++i)
+    for (const char* c : {"plant_tilt_deg", "plant_lift_mm", "plant_slip_mm"})
+      EXPECT_EQ(st.text(i, c), "") << i << " " << c;
+  EXPECT_EQ(test::readFile(static_dir + "/summary.md").find("plant's truth"), std::string::npos);
+}
+
+// The summary splits the stance-lost rows by the plant's truth: over 2 degrees of tilt or 2 mm of
+// sole lift or slip the robot really moved, below it stood still and the verdict was false. The
+// rows of a real dynamic sweep are set to known values and merged (the summary is recomputed).
+TEST(Sweep, StanceLostIsSplitByThePlantsTruth) {
+  const std::string dir = test::makeTempDir("sweep-split");
+  run(writeSweep(dir, dynamicElbowSweep("{min: 0.01, max: 0.02}")), dir + "/out");
+  const CsvTable t = readCsv(dir + "/out/results.csv");
+  ASSERT_EQ(t.rows.size(), 2u);
+  // trial 0: stance lost, a sole lifted 2.5 mm; trial 1: stance lost, the plant still;
+  const std::vector<std::vector<std::pair<std::string, std::string>>> set{
+      {{"cause", "stance_lost"},
+       {"plant_tilt_deg", "0.5"},
+       {"plant_lift_mm", "2.5"},
+       {"plant_slip_mm", "0.1"}},
+      {{"cause", "stance_lost"},
+       {"plant_tilt_deg", "1.9"},
+       {"plant_lift_mm", "1.9"},
+       {"plant_slip_mm", "1.9"}}};
+  std::string text;
+  for (size_t c = 0; c < t.columns.size(); ++c) text += (c ? "," : "") + t.columns[c];
+  text += "\n";
+  for (size_t i = 0; i < t.rows.size(); ++i) {
+    std::vector<std::string> f = t.rows[i];
+    for (const auto& [name, v] : set[i]) f[t.column(name)] = v;
+    for (size_t c = 0; c < f.size(); ++c) text += (c ? "," : "") + f[c];
+    text += "\n";
+  }
+  test::writeFile(dir + "/out/results.csv", text);
+  std::ostringstream sink;
+  mergeSweeps({dir + "/out"}, dir + "/merged", false, &sink);
+  const std::string md = test::readFile(dir + "/merged/summary.md");
+  EXPECT_NE(md.find("| 1 | robust | 2 | 2 | 1 | 1 | 0 |"), std::string::npos) << md;
+  const std::string json = test::readFile(dir + "/merged/summary.json");
+  EXPECT_NE(json.find("\"plant_still\": 1"), std::string::npos) << json;
+  EXPECT_NE(json.find("\"plant_moved\": 1"), std::string::npos) << json;
+  EXPECT_EQ(test::readFile(dir + "/merged/results.csv"), text) << "merging keeps the bytes";
 }
 
 // An estimator whose observer reports the robot not standing (kStanceLost) on every other trial.

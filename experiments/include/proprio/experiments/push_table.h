@@ -51,6 +51,27 @@ struct PushResult {
   bool held(double tolerance_m = 2e-3) const { return max_sole_motion_m <= tolerance_m; }
 };
 
+/// What a plant's robot really did since a reference instant, from its true state: the largest
+/// rotation of the root body and the largest motion of a sole contact point (Plant::footPoints),
+/// lifting or slipping. The push table and the sweep's dynamic trials measure with it.
+class PlantMotion {
+ public:
+  /// The reference: the plant's state now; the maxima start at 0.
+  void start(const Plant& plant);
+  /// Takes the plant's state now into the maxima.
+  void sample(const Plant& plant);
+
+  double max_tilt_rad = 0.0;       ///< largest rotation of the root body from the reference
+  double max_sole_motion_m = 0.0;  ///< largest 3D displacement of a sole contact point
+  double max_sole_lift_m = 0.0;    ///< largest rise of a sole contact point
+  double max_sole_slip_m = 0.0;    ///< largest horizontal displacement of a sole contact point
+
+ private:
+  void soles(const Plant& plant, const RobotState& x, std::vector<Eigen::Vector3d>* p_W) const;
+  Eigen::Matrix3d R0_ = Eigen::Matrix3d::Identity();
+  std::vector<Eigen::Vector3d> p0_, p_;
+};
+
 /// The force(s) of a case on `robot` (link names and points found from the joint names: the
 /// shoulder joints are the first joints named "*shoulder*" of each arm, the elbow joints the first
 /// "*elbow*"). @throws std::invalid_argument when the robot has no such joints.
