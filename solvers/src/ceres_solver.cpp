@@ -5,10 +5,13 @@
 //   phi_n = s,  phi_t = mu |s| v / sqrt(1 + |v|^2),
 // so every y maps to a force inside the cone (its boundary is reached only as |v| -> infinity).
 #include <ceres/ceres.h>
+#include <glog/logging.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <limits>
 #include <memory>
+#include <mutex>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -20,6 +23,21 @@ namespace proprio::solvers::detail {
 namespace {
 
 using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+// Ceres logs through glog whatever Solver::Options::logging_type says: its Levenberg-Marquardt
+// strategy writes "Linear solver failure ... Cholesky" as a WARNING for every step whose normal
+// equations are not positive definite (it recovers by raising the damping), and glog heads the
+// first with "Logging before InitGoogleLogging() is written to STDERR". Unless the application
+// set glog up itself or the environment sets GLOG_minloglevel (0 shows them again), only errors
+// are printed. glog is not initialized here: a second InitGoogleLogging() aborts, so a library
+// calling it would crash an application that calls it.
+void quietGlog() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    if (!google::IsGoogleLoggingInitialized() && !std::getenv("GLOG_minloglevel"))
+      FLAGS_minloglevel = google::GLOG_ERROR;
+  });
+}
 
 // |s| with the sign the unilateral constraint fixes (smooth on the feasible side); smoothed
 // through zero when the direction is free.
@@ -180,6 +198,7 @@ class CeresSolver : public mc::Solver {
     if (!(options.tolerance > 0))
       throw std::invalid_argument("ceres: tolerance = " + std::to_string(options.tolerance) +
                                   ", expected > 0");
+    quietGlog();
     ceres::Solver::Options o;
     o.minimizer_type = ceres::TRUST_REGION;
     o.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;

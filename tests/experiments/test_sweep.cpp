@@ -363,6 +363,25 @@ TEST(Sweep, InterruptLeavesAValidPartialResult) {
   EXPECT_NE(test::readFile(dir + "/log.txt").find("PARTIAL"), std::string::npos);
 }
 
+// Ceres' glog warnings stay off a sweep's stderr. Trial 4883 of surface_static.yaml makes the
+// multi estimator's Levenberg-Marquardt steps fail their Cholesky factorization (Ceres recovers);
+// with GLOG_minloglevel=0 (the user's way to see them) the warnings show, so the trial does reach
+// that path, and without it stderr stays empty.
+TEST(Sweep, CeresWarningsStayOffStderr) {
+  const std::string dir = test::makeTempDir("sweep-glog");
+  const auto stderrOf = [&](const std::string& env) {
+    const std::string cmd = env + std::string(PROPRIO_CLI) + " sweep " + PROPRIO_SOURCE_DIR +
+                            "/experiments/sweeps/surface_static.yaml --shard 4883/8000 --out " +
+                            dir + "/out --no-progress --no-plots > /dev/null 2> " + dir +
+                            "/err.txt";
+    EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
+    return test::readFile(dir + "/err.txt");
+  };
+  const std::string shown = stderrOf("GLOG_minloglevel=0 ");
+  EXPECT_NE(shown.find("Linear solver failure"), std::string::npos) << shown;
+  EXPECT_EQ(stderrOf(""), "");
+}
+
 TEST(Sweep, MultiContactEstimatorPlugsIn) {
   const std::string dir = test::makeTempDir("sweep-multi");
   const std::string path = writeSweep(dir, sweepText(R"(trials: 16
