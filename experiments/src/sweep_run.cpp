@@ -22,6 +22,7 @@
 #include "proprio/core/plant.h"
 #include "proprio/core/urdf_loader.h"
 #include "proprio/experiments/csv.h"
+#include "proprio/experiments/push_table.h"
 #include "proprio/experiments/sweep.h"
 #include "scenario_yaml.h"
 #include "sweep_internal.h"
@@ -130,6 +131,8 @@ struct Trial {
   Eigen::Isometry3d X_WB = Eigen::Isometry3d::Identity();
   std::vector<TrueContact> contacts;
   std::string invalid;  // why no valid trial could be drawn
+  // Dynamic mode: what the plant really did over the hold, from the run's start (PlantMotion).
+  double plant_tilt_deg = kNaN, plant_lift_mm = kNaN, plant_slip_mm = kNaN;
 };
 
 class World {
@@ -151,7 +154,8 @@ class World {
     for (const auto& s : sc.robot.force_sensors) layout.force_sensors.push_back({s.name, s.link});
     layout.imu_frame = sc.robot.imu_link;
     for (const auto& s : layout.force_sensors) foot_bodies.push_back(robot.frame(s.frame).body);
-    setupNoise();
+    noise_config = scenarioNoise(sc.sensors);
+    noise = noise_config.figures();
     setupCandidates();
     setupPostures();
     setupFriction();
@@ -162,7 +166,8 @@ class World {
   RobotModel robot, observer_model;
   std::unique_ptr<Multibody> mb;
   SensorLayout layout;
-  NoiseFigures noise;
+  NoiseConfig noise_config;  ///< the plant's (sensors.noise: preset and overrides)
+  NoiseFigures noise;        ///< its figures (the static frames' noise)
   std::vector<int> foot_bodies;
   std::vector<int> candidates;
   std::vector<double> candidate_area;        // by candidate
@@ -177,26 +182,6 @@ class World {
   std::map<std::string, JointFriction> plant_friction;
 
  private:
-  void setupNoise() {
-    NoiseConfig n;
-    n.preset = sc.sensors.noise == ScenarioSensors::Noise::kRealistic
-                   ? NoiseConfig::Preset::kRealistic
-                   : NoiseConfig::Preset::kNone;
-    const std::map<std::string, std::optional<double>*> channels{
-        {"encoder_resolution", &n.encoder_resolution},
-        {"encoder_noise", &n.encoder_noise},
-        {"velocity_noise", &n.velocity_noise},
-        {"torque_noise", &n.torque_noise},
-        {"torque_bias", &n.torque_bias},
-        {"ft_force_noise", &n.ft_force_noise},
-        {"ft_torque_noise", &n.ft_torque_noise},
-        {"gyro_noise", &n.gyro_noise},
-        {"accel_noise", &n.accel_noise},
-        {"orientation_noise", &n.orientation_noise}};
-    for (const auto& [name, value] : sc.sensors.noise_overrides) *channels.at(name) = value;
-    noise = n.figures();
-  }
-
   void setupCandidates() {
     const int nb = static_cast<int>(robot.bodies.size());
     tri_cdf.resize(nb);
@@ -409,6 +394,8 @@ class Worker {
     ctx.layout = &w_.layout;
     ctx.rate = sw_.rate;
     ctx.held = sw_.mode == Sweep::Mode::kStatic;
+    // The plant simulates the motor torques' gain error; the static frames carry none.
+    ctx.torque_gain_error = ctx.held ? 0.0 : w_.noise.torque_gain_error;
     for (const auto& spec : specs) estimators_.push_back(makeSweepEstimator(spec, ctx));
     outputs_.resize(specs.size());
     for (auto& o : outputs_) o.contacts.reserve(16);
@@ -429,7 +416,7 @@ class Worker {
       if (sw_.mode == Sweep::Mode::kStatic) {
         runStatic(trial, &rng, &tallies);
       } else {
-        runDynamic(trial, &tallies);
+        runDynamic(&trial, &tallies);
       }
     }
     emit(trial, tallies, rows, timing);
@@ -731,7 +718,8 @@ class Worker {
     }
   }
 
-  void runDynamic(const Trial& t, std::vector<Tally>* tallies) {
+  void runDynamic(Trial* trial, std::vector<Tally>* tallies) {
+    const Trial& t = *trial;
     PlantConfig pc;
     pc.rate = sw_.rate;
     pc.seed = trialSeed(sw_.seed, static_cast<std::uint64_t>(t.index)) ^ 0x5bd1e995ULL;
@@ -739,20 +727,7 @@ class Worker {
     for (Eigen::Index i = 0; i < t.q.size(); ++i)
       if (t.q[i] != 0.0) pc.posture[w_.robot.joints[w_.robot.jointOfCoordinate(i)].name] = t.q[i];
     pc.joint_friction = w_.plant_friction;
-    pc.noise.preset = w_.sc.sensors.noise == ScenarioSensors::Noise::kRealistic
-                          ? NoiseConfig::Preset::kRealistic
-                          : NoiseConfig::Preset::kNone;
-    const NoiseFigures& nf = w_.noise;
-    pc.noise.encoder_resolution = nf.encoder_resolution;
-    pc.noise.encoder_noise = nf.encoder_noise;
-    pc.noise.velocity_noise = nf.velocity_noise;
-    pc.noise.torque_noise = nf.torque_noise;
-    pc.noise.torque_bias = nf.torque_bias;
-    pc.noise.ft_force_noise = nf.ft_force_noise;
-    pc.noise.ft_torque_noise = nf.ft_torque_noise;
-    pc.noise.gyro_noise = nf.gyro_noise;
-    pc.noise.accel_noise = nf.accel_noise;
-    pc.noise.orientation_noise = nf.orientation_noise;
+    pc.noise = w_.noise_config;
     pc.force_sensors = w_.layout.force_sensors;
     pc.imu_frame = w_.layout.imu_frame;
     const double hold_start = sw_.quiet + sw_.ramp, hold_end = hold_start + sw_.hold;
@@ -784,6 +759,8 @@ class Worker {
         plant_ptr = plants_.emplace(t.posture, std::move(own)).first->second.get();
     }
     Plant& plant = *plant_ptr;
+    PlantMotion motion;
+    motion.start(plant);
     for (auto& e : estimators_) e->reset();
     std::vector<char> failed(estimators_.size(), 0);
     const int n = static_cast<int>(std::llround(hold_end * sw_.rate));
@@ -794,6 +771,7 @@ class Worker {
       plant.step(&frame, &truth);
       if (k == 0) z0 = truth.X_WB.translation().z();
       const bool scored = frame.t >= hold_start - 1e-9;
+      if (scored) motion.sample(plant);
       for (size_t e = 0; e < estimators_.size(); ++e) {
         if (failed[e]) continue;
         Tally& tally = (*tallies)[e];
@@ -812,6 +790,9 @@ class Worker {
       }
     }
     simulated_ += n / sw_.rate;
+    trial->plant_tilt_deg = motion.max_tilt_rad * 180.0 / M_PI;
+    trial->plant_lift_mm = 1e3 * motion.max_sole_lift_m;
+    trial->plant_slip_mm = 1e3 * motion.max_sole_slip_m;
     if (std::abs(truth.X_WB.translation().z() - z0) > 0.05)
       throw std::runtime_error("the robot fell (its base moved " +
                                formatNumber(truth.X_WB.translation().z() - z0) + " m)");
@@ -827,6 +808,9 @@ class Worker {
       r.count = t.count;
       r.contact = c;
       r.posture = t.posture;
+      r.plant_tilt_deg = t.plant_tilt_deg;
+      r.plant_lift_mm = t.plant_lift_mm;
+      r.plant_slip_mm = t.plant_slip_mm;
       if (c < static_cast<int>(t.contacts.size())) {
         r.link = w_.robot.bodies[t.contacts[c].body].name;
         r.p_L = t.contacts[c].p_BC;
