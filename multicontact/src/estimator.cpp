@@ -47,6 +47,11 @@ constexpr double kRematchDistance = 0.05;
 // regrows it for a sample or two (measured on the own robot, noise-free: runs of one or two
 // samples at 7-14 N against a 5.9 N threshold, the true force 1.3-3.4 N).
 constexpr int kReturnDebounce = 3;
+// The warm-started contacts are solved again from the linear split when their weighted leftover
+// (joint torque in units of the joint thresholds) is above this and exceeds the thresholds
+// (measured on the own robot, noise-free, three contacts: a warm start that carried a wrong basin
+// left 5.4-11, a right one 0.04-0.9 at rest and up to 4 in the ramps' transients).
+constexpr double kRestartLeftover = 3.0;
 
 using Clock = std::chrono::steady_clock;
 using MatW = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, kMaxWrench, kMaxWrench>;
@@ -861,11 +866,25 @@ void MultiContactEstimator::Impl::report(bool solved) {
       const Eigen::Vector3d o_W = obs.bodyPose(c.body).translation();
       // The group's summed wrench about the body origin: the split between its slots is
       // arbitrary, their sum is what the residual determines.
+      int members = 0;
       for (int o = k; o < K; ++o) {
         if (group[o] != k) continue;
         const Eigen::Vector3d p = prob.point(x(), o), f = prob.force(x(), o);
         c.f_W += f;
         c.n_W += (p - o_W).cross(f);
+        ++members;
+      }
+      // One slot for two contacts on its link (SlotInfo::shared): its point force cannot carry
+      // the pair's wrench (the moment along the force), the link's full wrench fitted to what the
+      // other contacts leave does.
+      if (members == 1 && info[k].shared && c.body == slot.body) {
+        leftover();  // into target
+        Eigen::Matrix<double, 6, 1> w;
+        w << (p_W - slot.p_WLo).cross(f_W), f_W;
+        target.noalias() += slot.J_WL.transpose() * w;
+        w = fitWrench(slot.body);
+        c.f_W = w.tail<3>();
+        c.n_W = w.head<3>() + (slot.p_WLo - o_W).cross(c.f_W);
       }
       c.p_WC = o_W;
       c.p_BC.setZero();
@@ -1089,6 +1108,34 @@ const MultiEstimate& MultiContactEstimator::update(const Estimate& single) {
       }
     }
     break;
+  }
+  // A warm start carries its basin from sample to sample, a wrong one too: a contact solved onto
+  // a wrong point (e.g. in a one-sample transient during a ramp) keeps a leftover far above the
+  // thresholds on every later sample. When the result still exceeds them, the same slots are
+  // solved again from the linear split of the whole residual, and the fit that leaves less is
+  // kept.
+  if (persisted > 0 && m.prob.numContacts() > 0) {
+    const double warm = m.leftover();
+    if (warm > kRestartLeftover && m.exceeds(m.target)) {
+      m.snapshot(solved);
+      const int K = m.prob.numContacts();
+      m.splitWrenches(0, single.residual);
+      Eigen::Matrix<double, 6 * kMaxContacts, 1> split;
+      split.head(6 * K) = m.wrench;
+      bool guessed = true;
+      for (int k = 0; k < K && guessed; ++k)
+        guessed = m.guessFromWrench(k, split.segment<6>(6 * k));
+      bool strong = guessed && m.solve();
+      // The same links: the restart looks for another basin of the same contacts (a link change
+      // is the growth's and the pruning's to make, judged on their own tests).
+      for (int k = 0; k < K && strong; ++k)
+        strong = m.prob.force(m.x(), k).norm() >= m.threshold &&
+                 m.prob.contact(k).body == m.kept.slots[k].body;
+      if (strong && m.leftover() < warm)
+        solved = true;
+      else
+        solved = m.restore();
+    }
   }
   m.dropDependent(&solved);
   m.report(solved);
