@@ -252,6 +252,11 @@ struct Plant::Impl {
   bool settling = false;  ///< external forces wait for plant time 0
   double settle_c_lin = 0, settle_c_ang = 0;
   double k_n = 0, c_n = 0, k_t = 0, d_t = 0;
+  /// N: a foot point's stick/slip transition whose tangential force jump is below this (the jump
+  /// would stretch the point's tangential spring by less than the integrator's accuracy, in m, as
+  /// a joint's moves it through its PD by less than the accuracy in rad) does not restart it.
+  double foot_jump_tolerance = 0;
+  PlantRestarts stats;
   double period = 0.005;
   StabilizerState stab;
   double ramp_t0 = 0;         ///< simulation time the PD references started ramping to q_next
@@ -369,8 +374,9 @@ struct Plant::Impl {
           const SimTK::Vec2 pxy(p[0], p[1]);
           const SimTK::Vec3 v = mb.findStationVelocityInGround(s, fp.p_B);
           const double fn = normalForce(p, v);
+          const FootPoint before = fp;
           if (fn <= 0.0) {
-            if (fp.slipping) changed = true;
+            // Above the floor the point carries no force, slipping or not: no jump.
             fp.anchor_W = pxy;
             fp.slipping = false;
             continue;
@@ -382,15 +388,23 @@ struct Plant::Impl {
           if (spring > lim) {
             const double slide = config.contact.mu_dynamic * fn / k_t;
             fp.anchor_W = pxy - stretch * (slide / stretch.norm());
-            // A point that keeps sliding carries its friction limit before and after the anchor
-            // moves (pointForce clamps it there): no restart, as for the joints below. Restarting
-            // the implicit integrator every period while a foot slides made dynamic sweeps run
-            // 8x slower than the plant does without contacts.
-            if (!fp.slipping) changed = true;
             fp.slipping = true;
           } else if (fp.slipping) {
             fp.slipping = false;
-            changed = true;
+          }
+          // A point that keeps sliding carries its friction limit before and after the anchor
+          // moves (pointForce clamps it there): no jump. A stick/slip transition changes the
+          // tangential force by at most (mu_static - mu_dynamic) fn; it restarts the integrator
+          // only above foot_jump_tolerance, as the joints below do.
+          if (before.slipping != fp.slipping) {
+            const double jump = (pointForce(fp, p, v) - pointForce(before, p, v)).norm();
+            if (jump > foot_jump_tolerance) {
+              changed = true;
+              ++stats.foot;
+            } else if (jump > 0.0) {
+              *small_jump = true;
+              ++stats.foot_absorbed;
+            }
           }
         }
       }
@@ -410,8 +424,10 @@ struct Plant::Impl {
         const double jump = std::abs(frictionTorque(fj, q, u) - frictionTorque(before, q, u));
         if (jump > fj.jump_tolerance) {
           changed = true;
+          ++stats.joint;
         } else if (jump > 0.0) {
           *small_jump = true;
+          ++stats.joint_absorbed;
         }
       }
     }
@@ -838,6 +854,9 @@ void Plant::Impl::build() {
         std::to_string(c.contact.sole_modulus) + " Pa, " +
         std::to_string(c.contact.sole_thickness) + " m and " + std::to_string(c.contact.sink) +
         " m");
+  if (!(c.contact.jump_tolerance >= 0))
+    throw std::invalid_argument("PlantContact: jump_tolerance must be >= 0 N, got " +
+                                std::to_string(c.contact.jump_tolerance));
   int npoints = 0;
   double sole_area = 0;  // the feet's support areas (the 2D hulls of their points), m^2
   for (const Foot& foot : feet) {
@@ -863,6 +882,7 @@ void Plant::Impl::build() {
   k_t = c.contact.tangential_stiffness > 0 ? c.contact.tangential_stiffness
                                            : (rubber ? k_n / 3.0 : k_n);
   d_t = 2.0 * 0.3 * std::sqrt(k_t * m_total / std::max(npoints, 1));
+  foot_jump_tolerance = c.contact.jump_tolerance > 0 ? c.contact.jump_tolerance : c.accuracy * k_t;
   if (stab.on && stab.k_dcm == 0) stab.k_dcm = autoDcmGain(X_RB, X_WR);
   if (stab.on) stab.rocking = rockingFrequency(X_RB, X_WR);
 
@@ -1267,6 +1287,7 @@ void Plant::Impl::advance() {
                                  std::to_string(plantTime(integ->getState())) + " s (base tilt " +
                                  std::to_string(baseTiltDeg()) + " degrees): " + e.what());
       retried_step = true;
+      ++stats.failed_step;
       integ->updAdvancedState().invalidateAllCacheAtOrAbove(SimTK::Stage::Dynamics);
       integ->reinitialize(SimTK::Stage::Dynamics, false);
     }
@@ -1319,6 +1340,7 @@ void Plant::Impl::placeAndSettle() {
   settled.stab = stab;
   settled.ramp_t0 = ramp_t0;
   settled.period_index = period_index;
+  stats = PlantRestarts{};  // the settling's are not the run's
   startSettled();
 }
 
@@ -1338,6 +1360,7 @@ void Plant::Impl::startSettled() {
   sb.system.realize(s, SimTK::Stage::Velocity);
   s.invalidateAllCacheAtOrAbove(SimTK::Stage::Dynamics);
   integ->reinitialize(SimTK::Stage::Dynamics, false);
+  ++stats.run;
 }
 
 void Plant::Impl::sampleInto(SensorFrame* sensors, TruthFrame* truth) {
@@ -1489,6 +1512,7 @@ RobotState Plant::trueState() const {
 }
 
 const std::vector<PlantGains::Gain>& Plant::gains() const { return impl_->gains; }
+const PlantRestarts& Plant::restarts() const { return impl_->stats; }
 const Eigen::VectorXd& Plant::postureQ() const { return impl_->q_des; }
 
 Eigen::VectorXd Plant::references() const {

@@ -1,6 +1,7 @@
 // The simulation plant: standing, pushed, welded, reproducible, any robot the loader accepts.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <sstream>
 
 #include "proprio/core/multibody.h"
@@ -334,6 +335,43 @@ TEST(Plant, Jvrc1StandsThreeSeconds) {
   EXPECT_NEAR(sum(s).z(), weight(jvrc()), 5e-3 * weight(jvrc()));
 }
 
+// A foot point's stick/slip transition restarts the implicit integrator only for a tangential
+// force jump above PlantContact::jump_tolerance (auto: accuracy x tangential stiffness, hundreds
+// of N); smaller jumps are left to its error control. Under a push that makes the feet slip, the
+// auto tolerance restarts on none of them and the robot moves as with a restart on every one.
+TEST(Plant, FootStickSlipJumpsAreLeftToTheErrorControl) {
+  const auto run = [](double tolerance, PlantRestarts* restarts) {
+    PlantConfig config;
+    config.contact.jump_tolerance = tolerance;
+    ExternalForce e;
+    e.link = "base_link";
+    e.f = Eigen::Vector3d(600.0, 0.0, 0.0);
+    e.start = 0.1;
+    e.ramp = 0.1;
+    config.contacts = {e};
+    Plant plant(ownModel(), config);
+    SensorFrame s;
+    while (plant.time() < 0.5) plant.step(&s, nullptr);
+    *restarts = plant.restarts();
+    return plant.trueState().X_WB.translation();
+  };
+  PlantRestarts every, absorbed;
+  const Eigen::Vector3d p_every = run(1e-9, &every);
+  const Eigen::Vector3d p_absorbed = run(0.0, &absorbed);
+  RecordProperty("foot_restarts_every", std::to_string(every.foot));
+  RecordProperty("foot_absorbed_auto", std::to_string(absorbed.foot_absorbed));
+  RecordProperty("base_difference_m", sci((p_every - p_absorbed).norm()));
+  EXPECT_EQ(every.run, 1);
+  EXPECT_GT(every.foot, 0) << "the feet slip under 600 N";  // 6 transitions measured
+  EXPECT_EQ(every.foot_absorbed, 0);
+  EXPECT_EQ(absorbed.foot, 0);
+  EXPECT_EQ(absorbed.foot_absorbed, every.foot);
+  // Measured 2.1e-5 m apart after 0.4 s of slipping: within the integrator's accuracy (1e-3).
+  EXPECT_LT((p_every - p_absorbed).norm(), 1e-3);
+  std::printf("foot restarts %ld (every jump) / %ld absorbed (auto); base %.6f m apart\n",
+              every.foot, absorbed.foot_absorbed, (p_every - p_absorbed).norm());
+}
+
 TEST(Plant, BadConfigurationsAreRejectedByName) {
   PlantConfig config;
   config.joint_friction["no_such_joint"] = JointFriction{};
@@ -350,6 +388,9 @@ TEST(Plant, BadConfigurationsAreRejectedByName) {
   ExternalForce e = pushOnHand();
   e.end = 0.2;
   config.contacts = {e};
+  EXPECT_THROW(Plant(ownModel(), config), std::invalid_argument);
+  config = PlantConfig{};
+  config.contact.jump_tolerance = -1.0;
   EXPECT_THROW(Plant(ownModel(), config), std::invalid_argument);
 }
 

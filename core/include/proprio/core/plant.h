@@ -166,6 +166,11 @@ struct PlantContact {
   /// Tangential (stiction) spring per point, N/m; 0 = the normal stiffness, or with rubber soles
   /// their shear stiffness, a third of the normal one (G = E / 3 for an incompressible solid).
   double tangential_stiffness = 0.0;
+  /// N: a point's stick/slip transition restarts the implicit integrator only when its tangential
+  /// force jumps by more than this; 0 = auto: PlantConfig::accuracy times the tangential
+  /// stiffness (the force of a stretch equal to the accuracy, in m, as a joint's tolerance is its
+  /// PD torque at a deflection equal to the accuracy, in rad).
+  double jump_tolerance = 0.0;
   /// Contact points per foot body, keyed by the URDF link (or frame) of the foot body, points in
   /// that link's frame. Feet not listed get points from their mesh hull.
   std::map<std::string, std::vector<Eigen::Vector3d>> points;
@@ -286,6 +291,19 @@ struct PlantStabilizerReading {
   Eigen::Vector2d shift = Eigen::Vector2d::Zero();        ///< the root shift
 };
 
+/// The implicit integrator's restarts (order 1, a new finite-difference Jacobian: about 90
+/// evaluations of the dynamics each) since the settling ended, by cause, and the stick/slip
+/// transitions left to its error control (a force jump below the tolerance; PlantContact, the
+/// joints' JointFriction).
+struct PlantRestarts {
+  long run = 0;             ///< the run's start (construction, Plant::restart)
+  long foot = 0;            ///< a foot point's stick/slip with a tangential jump above tolerance
+  long joint = 0;           ///< a joint's stick/slip with a torque jump above tolerance
+  long failed_step = 0;     ///< a failed step retried
+  long foot_absorbed = 0;   ///< foot transitions below the tolerance (no restart)
+  long joint_absorbed = 0;  ///< joint transitions below the tolerance (no restart)
+};
+
 struct PlantConfig {
   double rate = 200.0;  ///< control and sensor rate, Hz
   std::uint64_t seed = 1;
@@ -379,6 +397,8 @@ class Plant {
   /// coordinate): the posture, moved by the stabilizer. Always finite and within the joints'
   /// limits. Cost: one vector of dof().
   Eigen::VectorXd references() const;
+  /// Integrator restarts by cause since the settling ended.
+  const PlantRestarts& restarts() const;
   /// The stabilizer's last computation (running false when it is off or not yet started).
   PlantStabilizerReading stabilizer() const;
   /// Indices of the foot bodies, one per force sensor (same order).
