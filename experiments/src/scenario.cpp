@@ -343,7 +343,8 @@ class Parser {
 
   void parseSimulation(const YAML::Node& n) {
     checkKeys(n, "simulation",
-              {"duration", "rate", "seed", "feet", "joint_friction", "model_error", "stabilizer"});
+              {"duration", "rate", "seed", "feet", "joint_friction", "model_error", "stabilizer",
+               "soles"});
     requireKey(n, "simulation", "duration");
     ScenarioSimulation& s = sc_->simulation;
     s.duration = positive(n["duration"], "simulation.duration", " (s)");
@@ -375,6 +376,10 @@ class Parser {
       }
     }
     if (n["stabilizer"]) s.stabilizer = boolean(n["stabilizer"], "simulation.stabilizer");
+    if (n["soles"])
+      s.soles = choice(n["soles"], "simulation.soles", {"sink", "rubber"}) == "rubber"
+                    ? ScenarioSimulation::Soles::kRubber
+                    : ScenarioSimulation::Soles::kSink;
     if (n["model_error"]) {
       s.model_error = nonNegative(n["model_error"], "simulation.model_error", " (percent)");
       if (s.model_error >= 100.0)
@@ -839,6 +844,8 @@ PlantConfig toPlantConfig(const Scenario& sc, const RobotModel& robot) {
                     : PlantConfig::Feet::kCompliant;
   config.posture = sc.robot.posture;
   config.stabilizer.enabled = sc.simulation.stabilizer;
+  if (sc.simulation.soles == ScenarioSimulation::Soles::kRubber)
+    config.contact.sole_modulus = 4e6;  // Pa, rubber of Shore A 60-65 (docs/plant.md)
   config.joint_friction = sc.simulation.joint_friction;
   config.joint_friction.erase("*");
   if (auto all = sc.simulation.joint_friction.find("*"); all != sc.simulation.joint_friction.end())

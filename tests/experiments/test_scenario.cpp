@@ -169,6 +169,12 @@ TEST(Scenario, ParsesEveryKey) {
   EXPECT_DOUBLE_EQ(pc.joint_friction.at("r_elbow").coulomb, 1.0);
   EXPECT_DOUBLE_EQ(pc.joint_friction.at("l_knee").coulomb, 0.1);  // from "*"
   EXPECT_EQ(pc.feet, PlantConfig::Feet::kWelded);
+  EXPECT_EQ(sc.simulation.soles, ScenarioSimulation::Soles::kSink);
+  EXPECT_DOUBLE_EQ(pc.contact.sole_modulus, 0.0);  // the 1 mm sink by default
+  EXPECT_DOUBLE_EQ(
+      toPlantConfig(parse(edit("feet: welded", "feet: welded\n  soles: rubber")), robot())
+          .contact.sole_modulus,
+      4e6);
   const ObserverConfig oc = toObserverConfig(sc.variants[1].observer, 200.0);
   EXPECT_EQ(oc.isolation, ObserverConfig::Isolation::kRobust);
   EXPECT_DOUBLE_EQ(oc.threshold_abs, 8.0);
@@ -413,6 +419,10 @@ TEST(Scenario, RefusesWrongTypes) {
   EXPECT_NE(seed.find("s.yaml:8: simulation.seed: expected a non-negative integer, got '-3'"),
             std::string::npos)
       << seed;
+  const std::string soles = refusal(edit("feet: welded", "feet: welded\n  soles: cork"));
+  EXPECT_NE(soles.find("s.yaml:10: simulation.soles: expected one of sink, rubber, got 'cork'"),
+            std::string::npos)
+      << soles;
   const std::string feet = refusal(edit("feet: welded", "feet: glued"));
   EXPECT_NE(feet.find("s.yaml:9: simulation.feet: expected one of compliant, welded, got 'glued'"),
             std::string::npos)

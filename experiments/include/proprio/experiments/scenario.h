@@ -58,6 +58,10 @@ struct ScenarioSimulation {
   double model_error = 0.0;  ///< percent, given to the observer's model only
   /// The plant's standing stabilizer (PlantStabilizer; on by default, see docs/scenario.md).
   bool stabilizer = true;
+  /// The compliant feet's soles (PlantContact, docs/plant.md): the 1 mm sink (default) or rubber
+  /// pads (sole_modulus 4 MPa).
+  enum class Soles { kSink, kRubber };
+  Soles soles = Soles::kSink;
 };
 
 /// `sensors:` section.
