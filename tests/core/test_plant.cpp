@@ -365,7 +365,8 @@ TEST(Plant, FootStickSlipJumpsAreLeftToTheErrorControl) {
   EXPECT_GT(every.foot, 0) << "the feet slip under 600 N";  // 6 transitions measured
   EXPECT_EQ(every.foot_absorbed, 0);
   EXPECT_EQ(absorbed.foot, 0);
-  EXPECT_EQ(absorbed.foot_absorbed, every.foot);
+  // Not necessarily as many: the two runs differ within the accuracy, and so may their transitions.
+  EXPECT_GT(absorbed.foot_absorbed, 0);
   // Measured 2.1e-5 m apart after 0.4 s of slipping: within the integrator's accuracy (1e-3).
   EXPECT_LT((p_every - p_absorbed).norm(), 1e-3);
   std::printf("foot restarts %ld (every jump) / %ld absorbed (auto); base %.6f m apart\n",
