@@ -340,7 +340,8 @@ TEST(Plant, Jvrc1StandsThreeSeconds) {
 // of N); smaller jumps are left to its error control. Under a push that makes the feet slip, the
 // auto tolerance restarts on none of them and the robot moves as with a restart on every one.
 TEST(Plant, FootStickSlipJumpsAreLeftToTheErrorControl) {
-  const auto run = [](double tolerance, PlantRestarts* restarts) {
+  // Returns a Vector3d, not the translation() expression: that would refer into the plant's state.
+  const auto run = [](double tolerance, PlantRestarts* restarts) -> Eigen::Vector3d {
     PlantConfig config;
     config.contact.jump_tolerance = tolerance;
     ExternalForce e;
