@@ -278,26 +278,56 @@ Eigen::Vector3d closestOnTriangle(const Eigen::Vector3d& p, const Eigen::Vector3
 
 }  // namespace
 
-PointNearest MeshQuery::nearestToPoint(const Eigen::Vector3d& p) const {
-  const Impl& m = *impl_;
+namespace {
+
+// Brute force over the triangles; `normals` (unit, zero for a degenerate triangle) when known,
+// else computed per triangle.
+PointNearest nearestOnTriangles(const std::vector<Eigen::Vector3d>& vertices,
+                                const std::vector<Eigen::Vector3i>& triangles,
+                                const std::vector<Eigen::Vector3d>* normals,
+                                const Eigen::Vector3d& p) {
   PointNearest best;
   best.distance = std::numeric_limits<double>::infinity();
-  for (size_t i = 0; i < m.triangles.size(); ++i) {
-    const Eigen::Vector3i& t = m.triangles[i];
-    if (m.normals[i].isZero()) continue;
-    const Eigen::Vector3d q =
-        closestOnTriangle(p, m.vertices[t[0]], m.vertices[t[1]], m.vertices[t[2]]);
+  for (size_t i = 0; i < triangles.size(); ++i) {
+    const Eigen::Vector3i& t = triangles[i];
+    Eigen::Vector3d n;
+    if (normals) {
+      n = (*normals)[i];
+    } else {
+      n = (vertices[t[1]] - vertices[t[0]]).cross(vertices[t[2]] - vertices[t[0]]);
+      const double len = n.norm();
+      n = len > 0.0 ? Eigen::Vector3d(n / len) : Eigen::Vector3d::Zero();
+    }
+    if (n.isZero()) continue;
+    const Eigen::Vector3d q = closestOnTriangle(p, vertices[t[0]], vertices[t[1]], vertices[t[2]]);
     const double dist = (q - p).norm();
     if (dist < best.distance) {
       best.valid = true;
       best.p = q;
-      best.n = m.normals[i];
+      best.n = n;
       best.distance = dist;
       best.triangle = static_cast<int>(i);
     }
   }
   if (!best.valid) best.distance = 0.0;
   return best;
+}
+
+}  // namespace
+
+PointNearest MeshQuery::nearestToPoint(const Eigen::Vector3d& p) const {
+  return nearestOnTriangles(impl_->vertices, impl_->triangles, &impl_->normals, p);
+}
+
+PointNearest nearestPointOnMesh(const TriangleMesh& mesh, const Eigen::Vector3d& p) {
+  const int nv = static_cast<int>(mesh.vertices.size());
+  for (size_t i = 0; i < mesh.triangles.size(); ++i)
+    for (int k = 0; k < 3; ++k)
+      if (mesh.triangles[i][k] < 0 || mesh.triangles[i][k] >= nv)
+        throw std::invalid_argument("nearestPointOnMesh: triangle " + std::to_string(i) +
+                                    " refers to vertex " + std::to_string(mesh.triangles[i][k]) +
+                                    ", expected 0.." + std::to_string(nv - 1));
+  return nearestOnTriangles(mesh.vertices, mesh.triangles, nullptr, p);
 }
 
 bool MeshQuery::contains(const Eigen::Vector3d& p, std::vector<LineCrossing>* scratch) const {

@@ -694,7 +694,7 @@ void checkContactPoints(const Scenario& sc, const RobotModel& robot) {
                           " has no mesh: nothing can touch it (hint: put the contact on a link "
                           "with a surface; `proprio inspect` lists each link's triangles)");
     const Eigen::Vector3d p_B = f.X_BF * c.p_L;
-    const PointNearest near = MeshQuery(body.mesh_B).nearestToPoint(p_B);
+    const PointNearest near = nearestPointOnMesh(body.mesh_B, p_B);
     // Not valid: no finite distance (a point so far off that the arithmetic overflows).
     if (!near.valid)
       throw ScenarioError(sc.where(key) + ": " + vec(c.p_L) + " is far from the surface of " +
@@ -798,6 +798,16 @@ void validateScenario(Scenario* scenario, const RobotModel& robot) {
   }
 }
 
+double defaultTorqueGainBound(double simulated_gain_error) {
+  const double bound = 2.0 * simulated_gain_error;
+  if (!(bound < 1.0))
+    throw std::invalid_argument(
+        "the default of multicontact.torque_gain_error, two standard deviations of the simulated "
+        "torque gain error (sensors.noise.torque_gain_error), is " +
+        num(bound) + ", expected below 1 (hint: set multicontact.torque_gain_error)");
+  return bound;
+}
+
 NoiseConfig scenarioNoise(const ScenarioSensors& sensors) {
   NoiseConfig noise;
   noise.preset = sensors.noise == ScenarioSensors::Noise::kRealistic
@@ -889,19 +899,13 @@ mc::MultiContactConfig toMultiContactConfig(const Scenario& sc) {
   if (m.torque_gain_error) {
     c.torque_gain_error = *m.torque_gain_error;
   } else {
-    // Without a bound of its own: two standard deviations of the gain error the scenario's
-    // sensors simulate (sensors.noise, its preset and a torque_gain_error override), 0 for exact
-    // sensors, so that a scenario with the realistic preset gets no phantom contacts from it.
-    const NoiseConfig noise = scenarioNoise(sc.sensors);
-    const double bound = 2.0 * noise.figures().torque_gain_error;
-    if (bound < 1.0) {
-      c.torque_gain_error = bound;
-    } else if (sc.estimators.multi) {  // a run without the estimator never uses its config
-      throw ScenarioError(sc.where("sensors.noise.torque_gain_error") +
-                          ": the default of multicontact.torque_gain_error, two standard "
-                          "deviations of this gain error, is " +
-                          num(bound) +
-                          ", expected below 1 (hint: set multicontact.torque_gain_error)");
+    try {
+      c.torque_gain_error =
+          defaultTorqueGainBound(scenarioNoise(sc.sensors).figures().torque_gain_error);
+    } catch (const std::invalid_argument& e) {
+      // A run without the estimator never uses its config.
+      if (sc.estimators.multi)
+        throw ScenarioError(sc.where("sensors.noise.torque_gain_error") + ": " + e.what());
     }
   }
   if (m.max_iterations) c.solver.max_iterations = *m.max_iterations;

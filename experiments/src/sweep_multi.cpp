@@ -122,16 +122,7 @@ mc::MultiContactConfig sweepMultiContactConfig(const SweepEstimatorSpec& spec,
           "tolerance, time_budget_ms, torque_gain_error)");
     }
   }
-  if (!gain_given) {
-    // As a scenario: two standard deviations of the gain error the trials' sensors simulate.
-    const double bound = 2.0 * ctx.torque_gain_error;
-    if (!(bound < 1.0))
-      throw std::invalid_argument(
-          "the default of multicontact.torque_gain_error, two standard deviations of the "
-          "simulated gain error (sensors.noise.torque_gain_error), is " +
-          formatNumber(bound) + ", expected below 1 (hint: set multicontact.torque_gain_error)");
-    c.torque_gain_error = bound;
-  }
+  if (!gain_given) c.torque_gain_error = defaultTorqueGainBound(ctx.torque_gain_error);
   return c;
 }
 

@@ -206,6 +206,29 @@ TEST(MeshQuery, NearestToPointOnCube) {
   EXPECT_NEAR((edge.p - Eigen::Vector3d(1.0, 0.25, 1.0)).norm(), 0.0, 1e-12);
 }
 
+// The one-off search gives the hierarchy's answer (same point, normal and triangle), and refuses
+// an index out of range as the query's constructor does.
+TEST(MeshQuery, NearestPointOnMeshMatchesTheQuery) {
+  const TriangleMesh mesh = sphere(0.5, 12, 24);
+  const MeshQuery q(mesh);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int i = 0; i < 200; ++i) {
+    const Eigen::Vector3d p(u(rng), u(rng), u(rng));
+    const PointNearest a = nearestPointOnMesh(mesh, p), b = q.nearestToPoint(p);
+    ASSERT_TRUE(a.valid);
+    EXPECT_EQ(a.triangle, b.triangle);
+    EXPECT_NEAR((a.p - b.p).norm(), 0.0, 1e-15);
+    EXPECT_NEAR((a.n - b.n).norm(), 0.0, 1e-15);
+    EXPECT_NEAR(a.distance, (a.p - p).norm(), 1e-15);
+  }
+  EXPECT_NEAR(nearestPointOnMesh(cube(1.0), {2.0, 0.3, 0.1}).distance, 1.0, 1e-12);
+  EXPECT_FALSE(nearestPointOnMesh(TriangleMesh{}, {0, 0, 0}).valid);
+  TriangleMesh bad = cube(1.0);
+  bad.triangles[2] = Eigen::Vector3i(0, -1, 2);
+  EXPECT_THROW(nearestPointOnMesh(bad, {0, 0, 0}), std::invalid_argument);
+}
+
 // Inside or outside a sphere, against |p| < r away from the faceting (the facets lie within
 // r (1 - cos(pi / 24)) of the sphere).
 TEST(MeshQuery, ContainsMatchesTheSphere) {

@@ -1,9 +1,12 @@
 // The simulation plant: standing, pushed, welded, reproducible, any robot the loader accepts.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <sstream>
+#include <stdexcept>
 
+#include "proprio/core/mesh_query.h"
 #include "proprio/core/multibody.h"
 #include "proprio/core/plant.h"
 #include "proprio/core/sensor_log.h"
@@ -79,14 +82,32 @@ TEST(Plant, StandsTenSecondsWithoutDriftAndCarriesItsWeight) {
   EXPECT_NEAR(s.imu.a_I.norm(), 9.81, 0.01);
 }
 
+// 25 N on the right hand, applied where a pusher moving along f meets the hand's cover: the
+// first point at which the line through the middle of the hand's mesh, along f, enters it (at the
+// zero posture the plant starts in, its root level).
 ExternalForce pushOnHand() {
-  ExternalForce e;
-  e.link = "r_hand_link";
-  e.p_L = Eigen::Vector3d(0.0, 0.0, -0.03);
-  e.f = Eigen::Vector3d(12.0, -8.0, -20.0);
-  e.start = 0.5;
-  e.ramp = 0.5;
-  return e;
+  static const ExternalForce push = [] {
+    ExternalForce e;
+    e.link = "r_hand_link";
+    e.f = Eigen::Vector3d(12.0, -8.0, -20.0);
+    e.start = 0.5;
+    e.ramp = 0.5;
+    const RobotModel& robot = ownModel();
+    const Frame& frame = robot.frame(e.link);
+    const TriangleMesh& mesh = robot.bodies[frame.body].mesh_B;
+    Eigen::AlignedBox3d box;
+    for (const Eigen::Vector3d& v : mesh.vertices) box.extend(v);
+    const Eigen::Matrix3d R_RB =
+        robot.bodyPosesInRoot(Eigen::VectorXd::Zero(robot.dof()))[frame.body].linear();
+    std::vector<LineCrossing> hits;
+    MeshQuery(mesh).crossLine(box.center(), R_RB.transpose() * e.f.normalized(), &hits);
+    const auto in =
+        std::find_if(hits.begin(), hits.end(), [](const LineCrossing& c) { return c.entering; });
+    if (in == hits.end()) throw std::runtime_error("the push line misses r_hand_link's cover");
+    e.p_L = frame.X_BF.inverse() * in->p;
+    return e;
+  }();
+  return push;
 }
 
 TEST(Plant, ExternalForceShowsInTheFeet) {
@@ -344,12 +365,9 @@ TEST(Plant, FootStickSlipJumpsAreLeftToTheErrorControl) {
   const auto run = [](double tolerance, PlantRestarts* restarts) -> Eigen::Vector3d {
     PlantConfig config;
     config.contact.jump_tolerance = tolerance;
-    ExternalForce e;
-    e.link = "base_link";
-    e.f = Eigen::Vector3d(600.0, 0.0, 0.0);
-    e.start = 0.1;
-    e.ramp = 0.1;
-    config.contacts = {e};
+    // 600 N forward on the middle of the pelvis cover's back, pushing along its inward normal.
+    config.contacts = {test::surfaceForce(ownModel(), "base_link", -Eigen::Vector3d::UnitX(),
+                                          Eigen::Vector3d::Zero(), -600.0, 0.0, 0.1, 1e9, 0.1)};
     Plant plant(ownModel(), config);
     SensorFrame s;
     while (plant.time() < 0.5) plant.step(&s, nullptr);

@@ -92,4 +92,10 @@ class MeshQuery {
   std::unique_ptr<Impl> impl_;
 };
 
+/// The mesh point nearest to the point p, over every triangle, without building a hierarchy:
+/// what MeshQuery::nearestToPoint returns, for a one-off query (a set-up check). O(n), no
+/// allocation.
+/// @throws std::invalid_argument when a triangle refers to a vertex out of range.
+PointNearest nearestPointOnMesh(const TriangleMesh& mesh, const Eigen::Vector3d& p);
+
 }  // namespace proprio

@@ -178,6 +178,14 @@ const std::vector<std::string>& noiseChannels();
 /// NoiseConfig; the sweep's too).
 NoiseConfig scenarioNoise(const ScenarioSensors& sensors);
 
+/// The default of `multicontact.torque_gain_error` for a scenario or a sweep that sets none: two
+/// standard deviations of the torque gain error the sensors simulate (NoiseFigures'
+/// torque_gain_error; 0 for exact sensors), so that a run with the realistic preset gets no
+/// phantom contacts from the gain error.
+/// @throws std::invalid_argument when that bound is not below 1 (a simulated gain error of 50 %
+/// or more), naming it and asking for an explicit multicontact.torque_gain_error.
+double defaultTorqueGainBound(double simulated_gain_error);
+
 /// The plant configuration of a validated scenario (`joint_friction: {"*": ...}` expanded over
 /// the robot's joints). Model error is not part of it: the caller gives
 /// perturbModel(robot, simulation.model_error, simulation.seed) to the observer only.
