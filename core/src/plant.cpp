@@ -257,6 +257,17 @@ struct Plant::Impl {
   /// a joint's moves it through its PD by less than the accuracy in rad) does not restart it.
   double foot_jump_tolerance = 0;
   PlantRestarts stats;
+  PlantIntegratorStats integ_at_start;  ///< the integrator's statistics when the run started
+  PlantIntegratorStats integratorTotals() const {
+    PlantIntegratorStats x;
+    x.steps = integ->getNumStepsTaken();
+    x.attempts = integ->getNumStepsAttempted();
+    x.error_failures = integ->getNumErrorTestFailures();
+    x.convergence_failures = integ->getNumConvergenceTestFailures();
+    x.realizations = integ->getNumRealizations();
+    x.iterations = integ->getNumIterations();
+    return x;
+  }
   double period = 0.005;
   StabilizerState stab;
   double ramp_t0 = 0;         ///< simulation time the PD references started ramping to q_next
@@ -1361,6 +1372,7 @@ void Plant::Impl::startSettled() {
   s.invalidateAllCacheAtOrAbove(SimTK::Stage::Dynamics);
   integ->reinitialize(SimTK::Stage::Dynamics, false);
   ++stats.run;
+  integ_at_start = integratorTotals();
 }
 
 void Plant::Impl::sampleInto(SensorFrame* sensors, TruthFrame* truth) {
@@ -1513,6 +1525,17 @@ RobotState Plant::trueState() const {
 
 const std::vector<PlantGains::Gain>& Plant::gains() const { return impl_->gains; }
 const PlantRestarts& Plant::restarts() const { return impl_->stats; }
+PlantIntegratorStats Plant::integratorStats() const {
+  const PlantIntegratorStats now = impl_->integratorTotals(), &a = impl_->integ_at_start;
+  PlantIntegratorStats d;
+  d.steps = now.steps - a.steps;
+  d.attempts = now.attempts - a.attempts;
+  d.error_failures = now.error_failures - a.error_failures;
+  d.convergence_failures = now.convergence_failures - a.convergence_failures;
+  d.realizations = now.realizations - a.realizations;
+  d.iterations = now.iterations - a.iterations;
+  return d;
+}
 const Eigen::VectorXd& Plant::postureQ() const { return impl_->q_des; }
 
 Eigen::VectorXd Plant::references() const {

@@ -5,6 +5,8 @@
 //  - BM_SweepDynamic: plant runs with one contact, the robust observer, one posture; rtf_per_cpu =
 //    trial time (settle to the end of the hold) per CPU second (goal 15), plant_rtf_per_cpu = the
 //    time the plant actually simulated per CPU second (one settling per job and named posture).
+//  - BM_SweepDynamicSink, BM_SweepDynamicRubber: the same on the 1 mm sink and on rubber soles
+//    (dynamic.soles), whatever the plant's default.
 //  - BM_SweepDynamicFriction: single_vs_multi.yaml's plant (friction on every joint, realistic
 //    noise, half the postures random) with the single-contact observer only.
 //  - BM_SweepJobs: the pair sweep with --jobs 1 and then --jobs 2: speedup = wall time of one job
@@ -78,19 +80,28 @@ void reportDynamic(benchmark::State& state, const proprio::SweepResult& r, doubl
   state.counters["plant_rtf_per_cpu"] = r.plant_realtime_factor;
 }
 
-void BM_SweepDynamic(benchmark::State& state) {
+// soles: "" (the plant's default), "sink" or "rubber".
+void sweepDynamic(benchmark::State& state, const std::string& soles) {
   const double per_trial = 0.5 + 0.3 + 0.2 + 0.5;  // settle, quiet, ramp, hold
-  for (auto _ : state)
-    reportDynamic(state, runText("dynamic", R"(trials: 12
+  const std::string body = std::string(R"(trials: 12
 mode: dynamic
 contacts: {links: ["*elbow_link", "*wrist*", "*shoulder_roll_link"]}
-dynamic: {settle: 0.5, quiet: 0.3, ramp: 0.2, hold: 0.5}
+dynamic: {settle: 0.5, quiet: 0.3, ramp: 0.2, hold: 0.5)") +
+                           (soles.empty() ? "" : ", soles: " + soles) + R"(}
 estimators:
   - {name: robust, type: single, observer: {isolation: robust, selection: push}}
-)"),
-                  per_trial);
+)";
+  for (auto _ : state) reportDynamic(state, runText("dynamic" + soles, body), per_trial);
 }
+
+void BM_SweepDynamic(benchmark::State& state) { sweepDynamic(state, ""); }
 BENCHMARK(BM_SweepDynamic)->Iterations(1)->Unit(benchmark::kSecond);
+
+// The same trials on each sole, whatever the default: the 1 mm sink and rubber (docs/plant.md).
+void BM_SweepDynamicSink(benchmark::State& state) { sweepDynamic(state, "sink"); }
+BENCHMARK(BM_SweepDynamicSink)->Iterations(1)->Unit(benchmark::kSecond);
+void BM_SweepDynamicRubber(benchmark::State& state) { sweepDynamic(state, "rubber"); }
+BENCHMARK(BM_SweepDynamicRubber)->Iterations(1)->Unit(benchmark::kSecond);
 
 // single_vs_multi.yaml's plant (friction on every joint, realistic noise, its postures, half of
 // them random and settled each) with the single-contact observer only: the plant's own cost.

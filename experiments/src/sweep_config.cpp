@@ -70,12 +70,16 @@ class SweepParser {
     }
     if (root["dynamic"]) {
       const YAML::Node d = root["dynamic"];
-      y_.checkKeys(d, "dynamic", {"rate", "settle", "quiet", "ramp", "hold"});
+      y_.checkKeys(d, "dynamic", {"rate", "settle", "quiet", "ramp", "hold", "soles"});
       if (d["rate"]) sw_->rate = y_.positive(d["rate"], "dynamic.rate", " (Hz)");
       if (d["settle"]) sw_->settle = y_.nonNegative(d["settle"], "dynamic.settle", " (s)");
       if (d["quiet"]) sw_->quiet = y_.nonNegative(d["quiet"], "dynamic.quiet", " (s)");
       if (d["ramp"]) sw_->ramp = y_.nonNegative(d["ramp"], "dynamic.ramp", " (s)");
       if (d["hold"]) sw_->hold = y_.positive(d["hold"], "dynamic.hold", " (s)");
+      if (d["soles"])
+        sw_->soles = y_.choice(d["soles"], "dynamic.soles", {"sink", "rubber"}) == "rubber"
+                         ? Sweep::Soles::kRubber
+                         : Sweep::Soles::kSink;
     }
     parseEstimators(root["estimators"]);
   }

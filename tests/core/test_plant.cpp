@@ -239,11 +239,24 @@ TEST(Plant, RestartGivesTheSameSamplesAsANewPlant) {
   reused.restart(11, {other});
   EXPECT_EQ(reused.time(), 0.0);
   EXPECT_EQ(reused.config().seed, 11u);
+  EXPECT_EQ(reused.integratorStats().steps, 0);
+  EXPECT_EQ(reused.integratorStats().realizations, 0);
   const std::string restarted = record(&reused);
   config.seed = 11;
   config.contacts = {other};
   Plant fresh(ownModel(), config);
   EXPECT_EQ(restarted, record(&fresh));
+  // The same work too, counted from the run's start: at least a step per control period (80 in
+  // 0.4 s), a Newton iteration per step, and the restart's finite-difference Jacobian (one
+  // evaluation per state variable, more than the robot's 43 mobilities).
+  const PlantIntegratorStats w = reused.integratorStats(), w_fresh = fresh.integratorStats();
+  EXPECT_EQ(w.steps, w_fresh.steps);
+  EXPECT_EQ(w.realizations, w_fresh.realizations);
+  EXPECT_EQ(w.iterations, w_fresh.iterations);
+  EXPECT_GE(w.steps, 80);
+  EXPECT_GE(w.attempts, w.steps);
+  EXPECT_GE(w.iterations, w.steps);
+  EXPECT_GT(w.realizations, w.iterations + 43);
   EXPECT_NE(restarted, first);
   // Back to the first trial: the same bits again.
   reused.restart(3, {hand});

@@ -93,6 +93,15 @@ TEST(Sweep, RefusesBadFilesNamingTheKeyAndLine) {
   const std::string twice =
       refusal(sweepText("trials: 3\nestimators: [{type: single}, {type: single}]\n"));
   EXPECT_NE(twice.find("estimator 'single' given twice"), std::string::npos) << twice;
+  const std::string soles = refusal(sweepText(
+      "trials: 3\nmode: dynamic\ndynamic: {soles: foam}\nestimators: [{type: single}]\n"));
+  EXPECT_NE(soles.find("dynamic.soles"), std::string::npos) << soles;
+  EXPECT_NE(soles.find("foam"), std::string::npos) << soles;
+  EXPECT_EQ(parseSweepString(sweepText("trials: 3\nmode: dynamic\ndynamic: {soles: rubber}\n"
+                                       "estimators: [{type: single}]\n"),
+                             "ok.yaml", "/tmp")
+                .soles,
+            Sweep::Soles::kRubber);
 }
 
 TEST(Sweep, RefusesBadShards) {
@@ -477,7 +486,7 @@ TEST(Sweep, MultiTorqueGainErrorDefaultFollowsTheSweepsNoise) {
   EXPECT_EQ(probe("static", realistic, ""), 0.0);
 }
 
-std::string dynamicElbowSweep(const std::string& force) {
+std::string dynamicElbowSweep(const std::string& force, const std::string& soles = "") {
   return sweepText(R"(trials: 2
 seed: 5
 mode: dynamic
@@ -488,10 +497,28 @@ contacts:
 postures:
   named:
     arms_forward: {r_shoulder_pitch: -0.5, l_shoulder_pitch: -0.5, r_elbow: -0.5, l_elbow: -0.5}
-dynamic: {settle: 0.3, quiet: 0.2, ramp: 0.1, hold: 0.3}
+dynamic: {settle: 0.3, quiet: 0.2, ramp: 0.1, hold: 0.3)" +
+                   (soles.empty() ? "" : ", soles: " + soles) + R"(}
 estimators:
   - {name: robust, type: single, observer: {isolation: robust, selection: push}}
 )");
+}
+
+// dynamic.soles picks the plant's feet: the same pushes lift a rubber sole far less than the
+// 1 mm sink (docs/plant.md: a CoP off the middle lifts the sink's heel by millimetres, rubber's
+// by a tenth of one).
+TEST(Sweep, DynamicSolesPickThePlantsFeet) {
+  const std::string dir = test::makeTempDir("sweep-soles");
+  run(writeSweep(dir, dynamicElbowSweep("{min: 30, max: 40}", "sink")), dir + "/sink");
+  run(writeSweep(dir, dynamicElbowSweep("{min: 30, max: 40}", "rubber")), dir + "/rubber");
+  const CsvTable sink = readCsv(dir + "/sink/results.csv");
+  const CsvTable rubber = readCsv(dir + "/rubber/results.csv");
+  ASSERT_EQ(sink.rows.size(), 2u);
+  ASSERT_EQ(rubber.rows.size(), 2u);
+  for (size_t i = 0; i < 2; ++i) {
+    EXPECT_GT(sink.number(i, "plant_lift_mm"), 0.3) << i;
+    EXPECT_LT(rubber.number(i, "plant_lift_mm"), 0.5 * sink.number(i, "plant_lift_mm")) << i;
+  }
 }
 
 // Each dynamic row carries what the plant really did over the hold (base tilt, sole lift and

@@ -304,6 +304,19 @@ struct PlantRestarts {
   long joint_absorbed = 0;  ///< joint transitions below the tolerance (no restart)
 };
 
+/// The integrator's work since the run started (the end of the settling or the last
+/// Plant::restart; Simbody's integrator statistics): what the plant's speed is made of. The
+/// dynamics cost about the same per evaluation; a restart adds a finite-difference Jacobian (one
+/// evaluation per state variable) and the implicit integrator refreshes it every 50 steps.
+struct PlantIntegratorStats {
+  long steps = 0;                 ///< steps taken
+  long attempts = 0;              ///< steps attempted (taken plus failed)
+  long error_failures = 0;        ///< steps failing the error test
+  long convergence_failures = 0;  ///< steps whose Newton iteration failed to converge
+  long realizations = 0;          ///< evaluations of the dynamics (Newton, Jacobians, projections)
+  long iterations = 0;            ///< Newton iterations
+};
+
 struct PlantConfig {
   double rate = 200.0;  ///< control and sensor rate, Hz
   std::uint64_t seed = 1;
@@ -399,6 +412,8 @@ class Plant {
   Eigen::VectorXd references() const;
   /// Integrator restarts by cause since the settling ended.
   const PlantRestarts& restarts() const;
+  /// The integrator's work since the run started (steps, Newton iterations, evaluations).
+  PlantIntegratorStats integratorStats() const;
   /// The stabilizer's last computation (running false when it is off or not yet started).
   PlantStabilizerReading stabilizer() const;
   /// Indices of the foot bodies, one per force sensor (same order).
