@@ -234,6 +234,14 @@ struct Plant::Impl {
   bool have_q_read = false;
   // Per-run offsets and biases, walking: per force sensor (force, torque), and the IMU's.
   std::vector<Eigen::Vector3d> ft_force_offset, ft_torque_offset;
+  /// The period averages the sensors deliver (PlantConfig::sensor_oversampling > 1): per force
+  /// sensor the wrench in its frame S (force, torque about So), the PD torque by coordinate, the
+  /// IMU's specific force in its frame; over the control period that ends at the next sample.
+  struct SensorMeans {
+    std::vector<Eigen::Matrix<double, 6, 1>> wrench_S;
+    Eigen::VectorXd tau;
+    Eigen::Vector3d a_I = Eigen::Vector3d::Zero();
+  } means, sums;
   Eigen::Vector3d gyro_bias = Eigen::Vector3d::Zero(), accel_bias = Eigen::Vector3d::Zero();
 
   std::vector<PdJoint> pd;  ///< by independent coordinate
@@ -275,6 +283,7 @@ struct Plant::Impl {
     StabilizerState stab;
     double ramp_t0 = 0;
     long period_index = 0;
+    SensorMeans means;
   } settled;
 
   Impl(const RobotModel& r, const PlantConfig& c) : robot(r), config(c), rng(c.seed) {}
@@ -482,6 +491,12 @@ struct Plant::Impl {
   void stabilize(const SimTK::State& s);
   void placeAndSettle();
   void advance();
+  /// The wrench of force sensor k in its frame S (force, torque about So) at state s.
+  Eigen::Matrix<double, 6, 1> sensorWrench(int k, const SimTK::State& s) const;
+  /// The IMU's specific force in its frame at state s (realized through Acceleration).
+  Eigen::Vector3d specificForce(const SimTK::State& s) const;
+  /// Adds w times the sensors' instantaneous values at s to sums (oversampling).
+  void accumulate(const SimTK::State& s, double w);
   void sampleInto(SensorFrame* sensors, TruthFrame* truth);
 };
 
@@ -1276,21 +1291,41 @@ void Plant::Impl::stabilize(const SimTK::State& s) {
 void Plant::Impl::advance() {
   ++period_index;
   const double t_next = static_cast<double>(period_index) * period;
-  while (integ->getTime() < t_next) {
-    try {
-      integ->stepTo(t_next, t_next);
-    } catch (const std::exception& e) {
-      // One restart of the integrator (order 1, a new Jacobian) before giving up with the
-      // plant's time and the robot's tilt rather than the integrator's message alone.
-      if (retried_step)
-        throw std::runtime_error("Plant: the simulation failed at plant time " +
-                                 std::to_string(plantTime(integ->getState())) + " s (base tilt " +
-                                 std::to_string(baseTiltDeg()) + " degrees): " + e.what());
-      retried_step = true;
-      ++stats.failed_step;
-      integ->updAdvancedState().invalidateAllCacheAtOrAbove(SimTK::Stage::Dynamics);
-      integ->reinitialize(SimTK::Stage::Dynamics, false);
+  // Oversampled sensors: the period's mean by the trapezoid rule over m sub-intervals. Each
+  // sub-instant is a report time of the integrator, which ends a step there (on rubber soles
+  // m = 8 doubles a pushed run's cost).
+  const int m = std::max(1, config.sensor_oversampling);
+  const double t_start = integ->getTime();
+  if (m > 1) {
+    for (auto& w : sums.wrench_S) w.setZero();
+    sums.tau.setZero();
+    sums.a_I.setZero();
+    accumulate(integ->getState(), 0.5);
+  }
+  for (int i = 1; i <= m; ++i) {
+    const double t_i = i == m ? t_next : t_start + (t_next - t_start) * i / m;
+    while (integ->getTime() < t_i) {
+      try {
+        integ->stepTo(t_i, t_next);
+      } catch (const std::exception& e) {
+        // One restart of the integrator (order 1, a new Jacobian) before giving up with the
+        // plant's time and the robot's tilt rather than the integrator's message alone.
+        if (retried_step)
+          throw std::runtime_error("Plant: the simulation failed at plant time " +
+                                   std::to_string(plantTime(integ->getState())) + " s (base tilt " +
+                                   std::to_string(baseTiltDeg()) + " degrees): " + e.what());
+        retried_step = true;
+        ++stats.failed_step;
+        integ->updAdvancedState().invalidateAllCacheAtOrAbove(SimTK::Stage::Dynamics);
+        integ->reinitialize(SimTK::Stage::Dynamics, false);
+      }
     }
+    if (m > 1) accumulate(integ->getState(), i == m ? 0.5 : 1.0);
+  }
+  if (m > 1) {
+    for (size_t k = 0; k < sums.wrench_S.size(); ++k) means.wrench_S[k] = sums.wrench_S[k] / m;
+    means.tau = sums.tau / m;
+    means.a_I = sums.a_I / m;
   }
   retried_step = false;
   if (stab.running) stabilize(integ->getState());
@@ -1308,6 +1343,9 @@ void Plant::Impl::advance() {
 }
 
 void Plant::Impl::placeAndSettle() {
+  means.wrench_S.assign(feet.size(), Eigen::Matrix<double, 6, 1>::Zero());
+  means.tau = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(pd.size()));
+  sums = means;
   const long n = std::lround(config.settle_time / period);
   // Base damping with a time constant of 1/20 s for the whole robot's translation and rotation.
   const double m = std::max(robot.totalMass(), 1e-3);
@@ -1340,6 +1378,7 @@ void Plant::Impl::placeAndSettle() {
   settled.stab = stab;
   settled.ramp_t0 = ramp_t0;
   settled.period_index = period_index;
+  settled.means = means;
   stats = PlantRestarts{};  // the settling's are not the run's
   startSettled();
 }
@@ -1353,6 +1392,7 @@ void Plant::Impl::startSettled() {
   stab = settled.stab;
   ramp_t0 = settled.ramp_t0;
   period_index = settled.period_index;
+  means = settled.means;
   sample = 0;
   SimTK::State& s = integ->updAdvancedState();
   s.setTime(settled.t);
@@ -1363,11 +1403,43 @@ void Plant::Impl::startSettled() {
   ++stats.run;
 }
 
+Eigen::Matrix<double, 6, 1> Plant::Impl::sensorWrench(int k, const SimTK::State& s) const {
+  SimTK::SpatialVec F;
+  footWrenchW(k, s, &F);
+  const Eigen::Isometry3d X_WB = toEigen(sb.bodies[feet[k].body].getBodyTransform(s));
+  const Eigen::Isometry3d X_WS = X_WB * feet[k].X_BS;
+  const Eigen::Vector3d f_W = toEigen(F[1]);
+  const Eigen::Vector3d tau_So_W =
+      toEigen(F[0]) - (X_WS.translation() - X_WB.translation()).cross(f_W);
+  Eigen::Matrix<double, 6, 1> w;
+  w.head<3>() = X_WS.linear().transpose() * f_W;
+  w.tail<3>() = X_WS.linear().transpose() * tau_So_W;
+  return w;
+}
+
+Eigen::Vector3d Plant::Impl::specificForce(const SimTK::State& s) const {
+  const SimTK::MobilizedBody& mb = sb.bodies[imu_body];
+  const Eigen::Matrix3d R_IW = (toEigen(mb.getBodyRotation(s)) * X_BI.linear()).transpose();
+  const Eigen::Vector3d a_W =
+      toEigen(mb.findStationAccelerationInGround(s, toSim(Eigen::Vector3d(X_BI.translation()))));
+  return R_IW * (a_W - Eigen::Vector3d(0, 0, -config.gravity));
+}
+
+void Plant::Impl::accumulate(const SimTK::State& s, double w) {
+  sb.system.realize(s, SimTK::Stage::Acceleration);
+  for (size_t k = 0; k < feet.size(); ++k)
+    sums.wrench_S[k] += w * sensorWrench(static_cast<int>(k), s);
+  for (size_t i = 0; i < pd.size(); ++i)
+    sums.tau[static_cast<Eigen::Index>(i)] += w * pdTorque(pd[i], s);
+  sums.a_I += w * specificForce(s);
+}
+
 void Plant::Impl::sampleInto(SensorFrame* sensors, TruthFrame* truth) {
   SimTK::State& s = integ->updAdvancedState();
   sb.system.realize(s, SimTK::Stage::Acceleration);
   const double t = static_cast<double>(sample) * period;
   const int n = robot.dof();
+  const bool oversampled = config.sensor_oversampling > 1;
   if (sensors) {
     if (sensors->q.size() != n || sensors->wrenches.size() != layout.force_sensors.size())
       sensors->resize(layout);
@@ -1393,23 +1465,19 @@ void Plant::Impl::sampleInto(SensorFrame* sensors, TruthFrame* truth) {
       } else {
         sensors->dq[i] = s.getU()[p.u] + gauss(noise.velocity_noise);
       }
-      double tau = torque_gain[i] * pdTorque(p, s) + torque_bias[i] + gauss(noise.torque_noise);
+      const double tau_true = oversampled ? means.tau[i] : pdTorque(p, s);
+      double tau = torque_gain[i] * tau_true + torque_bias[i] + gauss(noise.torque_noise);
       const double effort = robot.joints[robot.jointOfCoordinate(i)].effort;
       if (std::isfinite(effort) && effort > 0) tau = std::clamp(tau, -effort, effort);
       sensors->tau[i] = tau;
     }
     have_q_read = true;
     for (size_t k = 0; k < feet.size(); ++k) {
-      SimTK::SpatialVec F;
-      footWrenchW(static_cast<int>(k), s, &F);
-      const Eigen::Isometry3d X_WB = toEigen(sb.bodies[feet[k].body].getBodyTransform(s));
-      const Eigen::Isometry3d X_WS = X_WB * feet[k].X_BS;
-      const Eigen::Vector3d f_W = toEigen(F[1]);
-      const Eigen::Vector3d tau_So_W =
-          toEigen(F[0]) - (X_WS.translation() - X_WB.translation()).cross(f_W);
+      const Eigen::Matrix<double, 6, 1> w_S =
+          oversampled ? means.wrench_S[k] : sensorWrench(static_cast<int>(k), s);
       WrenchReading& w = sensors->wrenches[k];
-      w.f_S = X_WS.linear().transpose() * f_W;
-      w.tau_S = X_WS.linear().transpose() * tau_So_W;
+      w.f_S = w_S.head<3>();
+      w.tau_S = w_S.tail<3>();
       w.f_S += ft_force_offset[k];
       w.tau_S += ft_torque_offset[k];
       for (int i = 0; i < 3; ++i) w.f_S[i] += gauss(noise.ft_force_noise);
@@ -1431,9 +1499,7 @@ void Plant::Impl::sampleInto(SensorFrame* sensors, TruthFrame* truth) {
     }
     sensors->imu.q_WI = q_WI.normalized();
     sensors->imu.w_WI_I = R_IW * toEigen(mb.getBodyAngularVelocity(s));
-    const Eigen::Vector3d a_W =
-        toEigen(mb.findStationAccelerationInGround(s, toSim(Eigen::Vector3d(X_BI.translation()))));
-    sensors->imu.a_I = R_IW * (a_W - Eigen::Vector3d(0, 0, -config.gravity));
+    sensors->imu.a_I = oversampled ? means.a_I : specificForce(s);
     sensors->imu.w_WI_I += gyro_bias;
     sensors->imu.a_I += accel_bias;
     for (int i = 0; i < 3; ++i) sensors->imu.w_WI_I[i] += gauss(noise.gyro_noise);

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <tuple>
 #include <vector>
@@ -142,6 +143,51 @@ TEST(PlantSensors, ImuBiasesAndForceOffsetsWalk) {
   }
   // The turn-on gyro bias (0.01 rad/s std) shows from the first sample.
   EXPECT_GT((walking[0].imu.w_WI_I - still[0].imu.w_WI_I).cwiseAbs().maxCoeff(), 0.002);
+}
+
+// Oversampled sensors report the period's mean: under a vertical push ramped at r = 125 N/s the
+// feet's summed load reads r T / 2 (0.31 N) below the instantaneous one (the mean over [t - T, t]
+// is the load at t - T / 2), and the same as it at rest. A restart gives the same bits again.
+TEST(PlantSensors, OversampledReadingsAreThePeriodMean) {
+  const RobotModel& robot = ownRobot();
+  PlantConfig pc;
+  pc.settle_time = 0.5;
+  pc.noise = NoiseConfig::none();
+  ExternalForce push;
+  push.link = robot.bodies[0].name;
+  push.f = Eigen::Vector3d(0, 0, -100);
+  push.start = 0.2;
+  push.ramp = 0.8;
+  pc.contacts = {push};
+  const auto load = [](const SensorFrame& f) {
+    double sum = 0;
+    for (const WrenchReading& w : f.wrenches) sum += w.f_S.norm();
+    return sum;
+  };
+  std::vector<SensorFrame> instant, mean, again;
+  Plant(robot, pc).run(0.9, &instant, nullptr);
+  pc.sensor_oversampling = 8;
+  Plant plant(robot, pc);
+  plant.run(0.9, &mean, nullptr);
+  plant.restart(pc.seed, pc.contacts);
+  plant.run(0.9, &again, nullptr);
+  const double T = plant.period(), rate = 100.0 / 0.8;
+  double rest = 0, lag = 0;
+  int n = 0;
+  for (size_t k = 0; k < instant.size(); ++k) {
+    const double t = instant[k].t;
+    if (t > 0.1 && t < 0.2) rest = std::max(rest, std::abs(load(instant[k]) - load(mean[k])));
+    if (t > 0.4 && t < 0.9) {
+      lag += load(instant[k]) - load(mean[k]);
+      ++n;
+    }
+    EXPECT_EQ(load(mean[k]), load(again[k])) << "t = " << t;
+  }
+  lag /= n;
+  std::printf("|instant - mean| at rest %.2g N; under the ramp %.4f N (r T / 2 = %.4f N)\n", rest,
+              lag, rate * T / 2);
+  EXPECT_LT(rest, 0.01);
+  EXPECT_NEAR(lag, rate * T / 2, 0.1 * rate * T / 2);
 }
 
 }  // namespace

@@ -336,6 +336,17 @@ struct PlantConfig {
   enum class Integrator { kCPodes, kRungeKuttaMerson, kRungeKutta3, kSemiExplicitEuler2 };
   Integrator integrator = Integrator::kCPodes;
   double accuracy = 1e-3;  ///< the integrator's relative error tolerance
+  /// Anti-aliased sensors: m > 1 makes the force/torque sensors, the motor torque readings and
+  /// the accelerometer report their mean over the control period that ends at the sample (the
+  /// trapezoid rule over m sub-intervals, as an oversampling sensor with a boxcar decimation
+  /// filter or a delta-velocity IMU delivers), noise and offsets added to the mean as before.
+  /// Encoders, joint rates, gyro and orientation stay instantaneous (an observer differences
+  /// them). 1 = every reading at the sample instant. Off by default: it removes most of the
+  /// residual's spikes at sole events only for an observer whose discrete identity matches
+  /// period means (the momentum residual with its model at the period's midpoint); the default
+  /// acceleration residual gets worse with it (docs/plant.md, "Sensor timing"). Cost: each
+  /// sub-instant ends an integrator step.
+  int sensor_oversampling = 1;
   double gravity = 9.81;
 };
 
