@@ -69,6 +69,9 @@ struct Observer::Impl {
   Eigen::Vector4d last_quat = Eigen::Vector4d(0, 0, 0, 1);
 
   Eigen::VectorXd nu_dot, raw_residual, residual, prev_dq;
+  // ObserverConfig::model_at_midpoint: the previous sample's q and base orientation, the midpoint.
+  Eigen::VectorXd prev_q, mid_q, mid_dq;
+  Eigen::Matrix3d prev_R_WB = Eigen::Matrix3d::Identity();
   // Standstill calibration (ObserverConfig::tare_time): samples in the window, those skipped
   // while the filters settle, samples seen so far, their sum, and the offset subtracted.
   int tare_samples = 0, tare_skip = 0, tare_count = 0;
@@ -348,7 +351,7 @@ Observer::Impl::Impl(const RobotModel& model, const SensorLayout& layout,
   nch = ch_acc + 3;
   bank = DifferentiatorBank(nch, cfg.rate, cfg.filter_cutoff, cfg.filter_damping);
   u = Eigen::VectorXd::Zero(nch);
-  q = dq = ddq = tau = prev_dq = Eigen::VectorXd::Zero(dof);
+  q = dq = ddq = tau = prev_dq = prev_q = mid_q = mid_dq = Eigen::VectorXd::Zero(dof);
   nu_dot = raw_residual = residual = Eigen::VectorXd::Zero(nv);
   tare_sum = offset = Eigen::VectorXd::Zero(nv);
   tare_tau_sum = tare_tau = Eigen::VectorXd::Zero(dof);
@@ -500,7 +503,22 @@ void Observer::Impl::computeResidual() {
   // linear velocity: translation and Galilean invariance); odometry adds the position afterwards.
   Eigen::Isometry3d X_W0B = Eigen::Isometry3d::Identity();
   X_W0B.linear() = R_WB;
-  dyn.setState(X_W0B, omega, q, dq);
+  const bool midpoint =
+      cfg.model_at_midpoint && cfg.residual == ObserverConfig::Residual::kMomentum && !fresh;
+  if (midpoint) {
+    Eigen::Isometry3d X_W0M = Eigen::Isometry3d::Identity();
+    X_W0M.linear() = Eigen::Quaterniond(prev_R_WB)
+                         .slerp(0.5, Eigen::Quaterniond(R_WB))
+                         .normalized()
+                         .toRotationMatrix();
+    mid_q = 0.5 * (q + prev_q);
+    mid_dq = 0.5 * (dq + prev_dq);
+    dyn.setState(X_W0M, 0.5 * (omega + prev_omega), mid_q, mid_dq);
+  } else {
+    dyn.setState(X_W0B, omega, q, dq);
+  }
+  prev_q = q;
+  prev_R_WB = R_WB;
 
   for (int s = 0; s < ns; ++s) {
     const Eigen::Matrix3d R_WS = dyn.pose(sensors[s].body).linear() * sensors[s].X_BS.linear();

@@ -564,28 +564,31 @@ TEST(Observer, UpdateDoesNotAllocate) {
        {ObserverConfig::Residual::kAcceleration, ObserverConfig::Residual::kMomentum})
     for (auto iso : {ObserverConfig::Isolation::kPaper, ObserverConfig::Isolation::kRobust})
       for (auto surface : {ObserverConfig::Surface::kMesh, ObserverConfig::Surface::kHull,
-                           ObserverConfig::Surface::kSubtree}) {
-        ObserverConfig cfg = exactConfig(false);
-        cfg.residual = residual;
-        cfg.isolation = iso;
-        cfg.surface = surface;
-        cfg.rows = ObserverConfig::Rows::kAll;
-        cfg.selection = ObserverConfig::Selection::kNearest;
-        Observer obs(robot, maker.layout(), cfg);
-        run(obs, frame, 300);  // warm-up
-        SensorFrame next = stamped(obs, frame);
-        g_allocations = 0;
-        g_count_allocations = true;
-        int found = 0;
-        for (int i = 0; i < 100; ++i) {
-          found += obs.update(next).point_found;
-          next.t += 1.0 / 200.0;
+                           ObserverConfig::Surface::kSubtree})
+        for (bool midpoint : {false, true}) {
+          if (midpoint && residual != ObserverConfig::Residual::kMomentum) continue;
+          ObserverConfig cfg = exactConfig(false);
+          cfg.residual = residual;
+          cfg.model_at_midpoint = midpoint;
+          cfg.isolation = iso;
+          cfg.surface = surface;
+          cfg.rows = ObserverConfig::Rows::kAll;
+          cfg.selection = ObserverConfig::Selection::kNearest;
+          Observer obs(robot, maker.layout(), cfg);
+          run(obs, frame, 300);  // warm-up
+          SensorFrame next = stamped(obs, frame);
+          g_allocations = 0;
+          g_count_allocations = true;
+          int found = 0;
+          for (int i = 0; i < 100; ++i) {
+            found += obs.update(next).point_found;
+            next.t += 1.0 / 200.0;
+          }
+          g_count_allocations = false;
+          EXPECT_EQ(g_allocations.load(), 0);
+          EXPECT_EQ(found, 100);
+          EXPECT_TRUE(obs.update(next).detected);
         }
-        g_count_allocations = false;
-        EXPECT_EQ(g_allocations.load(), 0);
-        EXPECT_EQ(found, 100);
-        EXPECT_TRUE(obs.update(next).detected);
-      }
 }
 
 TEST(Observer, MisuseThrows) {

@@ -403,6 +403,66 @@ TEST(MultiContactSim, SingleContactAgreesWithTheSingleObserver) {
   }
 }
 
+// The same comparison on rubber soles (docs/plant.md, "Sensor timing"), where sole points lift
+// and slip inside a control period under the push: with instantaneous sensors and the
+// acceleration residual the leg rows spike to 1-3 N m and the estimators disagree (median 0.12
+// N, same link on 99.1 %); with sensors that report the period's mean and the momentum residual
+// evaluated at the period's midpoint the discrete identity holds through those events.
+TEST(MultiContactSim, RubberSolesPeriodMeansAndTheMidpointMomentumResidual) {
+  const RobotModel& robot = ownRobot();
+  SimSetup s = noiseFree(robot);
+  s.plant.contact.sole_modulus = 4e6;
+  s.plant.sensor_oversampling = 8;
+  s.observer.residual = ObserverConfig::Residual::kMomentum;
+  s.observer.model_at_midpoint = true;
+  const Eigen::Vector3d dir(-1, 0, 0);
+  s.plant.contacts = {
+      pushOn(robot, "l_shoulder_yaw_link", dir, Eigen::Vector3d(dir.x(), 0, -0.5), 25.0, 8.0)};
+  Plant plant(robot, s.plant);
+  Observer obs(robot, plant.layout(), s.observer);
+  mc::MultiContactEstimator est(obs, s.multi, solvers::makeSolver("ceres"));
+  std::vector<int> leg_rows;
+  for (const Joint& j : robot.joints)
+    if (!j.isMimic() &&
+        (j.name.find("hip") != std::string::npos || j.name.find("knee") != std::string::npos ||
+         j.name.find("ankle") != std::string::npos))
+      leg_rows.push_back(6 + j.coordinate);
+  ASSERT_EQ(leg_rows.size(), 12u);
+  SensorFrame frame;
+  int detected = 0, same_link = 0, leg_over = 0, samples = 0;
+  double leg_max = 0;
+  std::vector<double> df;
+  while (plant.time() < 1.5) {
+    plant.step(&frame, nullptr);
+    const Estimate& e = obs.update(frame);
+    const mc::MultiEstimate& m = est.update(e);
+    if (frame.t > 0.3) {
+      double leg = 0;
+      for (int r : leg_rows) leg = std::max(leg, std::abs(e.residual[r]));
+      leg_max = std::max(leg_max, leg);
+      leg_over += leg > s.observer.joint_threshold;
+      ++samples;
+    }
+    if (!e.detected || e.status != EstimateStatus::kContact) continue;
+    ++detected;
+    if (m.count != 1 || m.contacts[0].body != e.body) continue;
+    ++same_link;
+    df.push_back((m.contacts[0].f_W - e.f_W).norm());
+  }
+  std::sort(df.begin(), df.end());
+  std::printf(
+      "rubber soles, period means, midpoint momentum residual: leg rows above %.2f N m on %d of "
+      "%d samples (largest %.3f N m); %d detected, same link %.3f, |f_multi - f_single| median "
+      "%.4f N\n",
+      s.observer.joint_threshold, leg_over, samples, leg_max, detected,
+      detected ? double(same_link) / detected : 0.0, median(df));
+  EXPECT_LT(leg_max, 0.3);
+  EXPECT_LT(leg_over, samples / 10);
+  EXPECT_GT(detected, 150);
+  EXPECT_GE(same_link, 0.99 * detected);
+  EXPECT_LE(median(df), 0.1);
+}
+
 // Contacts that arrive and leave one by one (overlapping windows). A true crossing is a sample at
 // which one contact's true force crosses the detection threshold (the true count changes); the
 // estimated count must change to the new true count within 3 samples of every crossing, and equal

@@ -87,6 +87,13 @@ struct ObserverConfig {
   bool delay_matching = true;
   /// Gain K_O of the momentum observer, 1/s (kMomentum).
   double momentum_gain = 50.0;
+  /// kMomentum only: evaluate the model (M, h, the sensors' Jacobians and frames) at the period's
+  /// midpoint, the mean of the last two samples' q, dq, base rate and orientation. Set it for
+  /// sensors that report the period's mean (PlantConfig::sensor_oversampling > 1, oversampling
+  /// F/T sensors): the discrete identity M (nu_k - nu_{k-1}) = T mean(tau + J^T w - h) then holds
+  /// to O(T^2) also when a sole point lifts or slips inside the period (docs/plant.md, "Sensor
+  /// timing"). The estimate is then the period's mean contact force (T / 2 older).
+  bool model_at_midpoint = false;
   /// Standstill calibration, s (0 = off): the first tare_time seconds of the stream (after
   /// construction or reset()) are declared contact-free; the mean raw residual over their second
   /// half is taken as the model's offset (e.g. mass errors: the base force rows carry
