@@ -840,7 +840,7 @@ PlantConfig toPlantConfig(const Scenario& sc, const RobotModel& robot) {
   config.posture = sc.robot.posture;
   config.stabilizer.enabled = sc.simulation.stabilizer;
   if (sc.simulation.soles == ScenarioSimulation::Soles::kRubber)
-    config.contact.sole_modulus = 4e6;  // Pa, rubber of Shore A 60-65 (docs/plant.md)
+    config.contact.sole_modulus = PlantContact::kRubberModulus;
   config.joint_friction = sc.simulation.joint_friction;
   config.joint_friction.erase("*");
   if (auto all = sc.simulation.joint_friction.find("*"); all != sc.simulation.joint_friction.end())

@@ -174,7 +174,7 @@ TEST(Scenario, ParsesEveryKey) {
   EXPECT_DOUBLE_EQ(
       toPlantConfig(parse(edit("feet: welded", "feet: welded\n  soles: rubber")), robot())
           .contact.sole_modulus,
-      4e6);
+      PlantContact::kRubberModulus);
   const ObserverConfig oc = toObserverConfig(sc.variants[1].observer, 200.0);
   EXPECT_EQ(oc.isolation, ObserverConfig::Isolation::kRobust);
   EXPECT_DOUBLE_EQ(oc.threshold_abs, 8.0);

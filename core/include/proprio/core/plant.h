@@ -156,8 +156,11 @@ struct PlantContact {
   /// hulls of their points) times sole_modulus / sole_thickness, shared by the points
   /// (docs/plant.md gives the values and sources).
   double stiffness = 0.0;
-  double sink = 1e-3;            ///< m, the auto stiffness's static sink depth
-  double sole_modulus = 0.0;     ///< E, Pa (0 = off; rubber of Shore A 60-65: 4e6)
+  double sink = 1e-3;  ///< m, the auto stiffness's static sink depth
+  /// E of a rubber sole of Shore A 60-65, Pa (Gent's relation: 3.6-4.3 MPa; docs/plant.md). The
+  /// scenario's `simulation.soles: rubber` and the push table use it.
+  static constexpr double kRubberModulus = 4e6;
+  double sole_modulus = 0.0;     ///< E, Pa (0 = off; rubber: kRubberModulus)
   double sole_thickness = 5e-3;  ///< t, m
   double dissipation = 100.0;    ///< c, s/m (Hunt-Crossley; docs/plant.md)
   double mu_static = 0.9;

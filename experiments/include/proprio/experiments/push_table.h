@@ -31,11 +31,11 @@ struct PushCase {
   bool stabilizer = true;
   std::map<std::string, double> posture;
   /// Everything else (posture, contacts and the stabilizer switch are set). Rubber soles
-  /// (PlantContact::sole_modulus 4 MPa, docs/plant.md): with the default 1 mm sink a foot rolls
+  /// (PlantContact::kRubberModulus, 4 MPa, docs/plant.md): with the default 1 mm sink a foot rolls
   /// onto its edge as soon as its CoP leaves the middle third of the sole.
   PlantConfig base = [] {
     PlantConfig b;
-    b.contact.sole_modulus = 4e6;
+    b.contact.sole_modulus = PlantContact::kRubberModulus;
     return b;
   }();
 };
