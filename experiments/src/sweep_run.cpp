@@ -725,7 +725,7 @@ class Worker {
     pc.seed = trialSeed(sw_.seed, static_cast<std::uint64_t>(t.index)) ^ 0x5bd1e995ULL;
     pc.settle_time = sw_.settle;
     if (sw_.soles == Sweep::Soles::kRubber)
-      pc.contact.sole_modulus = 4e6;  // Pa, as simulation.soles: rubber (docs/plant.md)
+      pc.contact.sole_modulus = PlantContact::kRubberModulus;  // as simulation.soles: rubber
     else if (sw_.soles == Sweep::Soles::kSink)
       pc.contact.sole_modulus = 0.0;
     for (Eigen::Index i = 0; i < t.q.size(); ++i)

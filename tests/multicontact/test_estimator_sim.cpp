@@ -411,7 +411,7 @@ TEST(MultiContactSim, SingleContactAgreesWithTheSingleObserver) {
 TEST(MultiContactSim, RubberSolesPeriodMeansAndTheMidpointMomentumResidual) {
   const RobotModel& robot = ownRobot();
   SimSetup s = noiseFree(robot);
-  s.plant.contact.sole_modulus = 4e6;
+  s.plant.contact.sole_modulus = PlantContact::kRubberModulus;
   s.plant.sensor_oversampling = 8;
   s.observer.residual = ObserverConfig::Residual::kMomentum;
   s.observer.model_at_midpoint = true;
