@@ -59,7 +59,7 @@ void BM_PlantTrials(benchmark::State& state) {
   proprio::PlantConfig config;
   config.settle_time = 0.5;
   config.noise = proprio::NoiseConfig::realistic();
-  config.contact.sole_modulus = state.range(0) == 1 ? PlantContact::kRubberModulus : 0.0;
+  config.contact.sole_modulus = state.range(0) == 1 ? proprio::PlantContact::kRubberModulus : 0.0;
   const char* links[] = {"r_elbow_link", "l_wrist_pitch_link", "r_shoulder_roll_link"};
   const Eigen::Vector3d dirs[] = {{0, 1, 0}, {1, 0, 0}, {-1, 0, 0}, {0, -1, 0}};
   constexpr int kTrials = 12;
