@@ -808,6 +808,10 @@ double defaultTorqueGainBound(double simulated_gain_error) {
   return bound;
 }
 
+double soleModulus(ScenarioSimulation::Soles soles) {
+  return soles == ScenarioSimulation::Soles::kRubber ? PlantContact::kRubberModulus : 0.0;
+}
+
 NoiseConfig scenarioNoise(const ScenarioSensors& sensors) {
   NoiseConfig noise;
   noise.preset = sensors.noise == ScenarioSensors::Noise::kRealistic
@@ -849,8 +853,7 @@ PlantConfig toPlantConfig(const Scenario& sc, const RobotModel& robot) {
                     : PlantConfig::Feet::kCompliant;
   config.posture = sc.robot.posture;
   config.stabilizer.enabled = sc.simulation.stabilizer;
-  if (sc.simulation.soles == ScenarioSimulation::Soles::kRubber)
-    config.contact.sole_modulus = PlantContact::kRubberModulus;
+  config.contact.sole_modulus = soleModulus(sc.simulation.soles);
   config.joint_friction = sc.simulation.joint_friction;
   config.joint_friction.erase("*");
   if (auto all = sc.simulation.joint_friction.find("*"); all != sc.simulation.joint_friction.end())

@@ -78,8 +78,8 @@ class SweepParser {
       if (d["hold"]) sw_->hold = y_.positive(d["hold"], "dynamic.hold", " (s)");
       if (d["soles"])
         sw_->soles = y_.choice(d["soles"], "dynamic.soles", {"sink", "rubber"}) == "rubber"
-                         ? Sweep::Soles::kRubber
-                         : Sweep::Soles::kSink;
+                         ? ScenarioSimulation::Soles::kRubber
+                         : ScenarioSimulation::Soles::kSink;
     }
     parseEstimators(root["estimators"]);
   }

@@ -724,10 +724,7 @@ class Worker {
     pc.rate = sw_.rate;
     pc.seed = trialSeed(sw_.seed, static_cast<std::uint64_t>(t.index)) ^ 0x5bd1e995ULL;
     pc.settle_time = sw_.settle;
-    if (sw_.soles == Sweep::Soles::kRubber)
-      pc.contact.sole_modulus = PlantContact::kRubberModulus;  // as simulation.soles: rubber
-    else if (sw_.soles == Sweep::Soles::kSink)
-      pc.contact.sole_modulus = 0.0;
+    if (sw_.soles) pc.contact.sole_modulus = soleModulus(*sw_.soles);
     for (Eigen::Index i = 0; i < t.q.size(); ++i)
       if (t.q[i] != 0.0) pc.posture[w_.robot.joints[w_.robot.jointOfCoordinate(i)].name] = t.q[i];
     pc.joint_friction = w_.plant_friction;

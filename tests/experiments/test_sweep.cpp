@@ -97,11 +97,12 @@ TEST(Sweep, RefusesBadFilesNamingTheKeyAndLine) {
       "trials: 3\nmode: dynamic\ndynamic: {soles: foam}\nestimators: [{type: single}]\n"));
   EXPECT_NE(soles.find("dynamic.soles"), std::string::npos) << soles;
   EXPECT_NE(soles.find("foam"), std::string::npos) << soles;
-  EXPECT_EQ(parseSweepString(sweepText("trials: 3\nmode: dynamic\ndynamic: {soles: rubber}\n"
-                                       "estimators: [{type: single}]\n"),
-                             "ok.yaml", "/tmp")
-                .soles,
-            Sweep::Soles::kRubber);
+  const Sweep rubber = parseSweepString(
+      sweepText(
+          "trials: 3\nmode: dynamic\ndynamic: {soles: rubber}\nestimators: [{type: single}]\n"),
+      "ok.yaml", "/tmp");
+  ASSERT_TRUE(rubber.soles.has_value());
+  EXPECT_EQ(*rubber.soles, ScenarioSimulation::Soles::kRubber);
 }
 
 TEST(Sweep, RefusesBadShards) {

@@ -186,6 +186,11 @@ NoiseConfig scenarioNoise(const ScenarioSensors& sensors);
 /// or more), naming it and asking for an explicit multicontact.torque_gain_error.
 double defaultTorqueGainBound(double simulated_gain_error);
 
+/// The plant's sole modulus for a choice of soles (PlantContact::sole_modulus, docs/plant.md): 0
+/// for the 1 mm sink, PlantContact::kRubberModulus for rubber; what `simulation.soles` and a
+/// sweep's `dynamic.soles` set, whatever PlantContact's own default.
+double soleModulus(ScenarioSimulation::Soles soles);
+
 /// The plant configuration of a validated scenario (`joint_friction: {"*": ...}` expanded over
 /// the robot's joints). Model error is not part of it: the caller gives
 /// perturbModel(robot, simulation.model_error, simulation.seed) to the observer only.
