@@ -234,14 +234,14 @@ struct Plant::Impl {
   bool have_q_read = false;
   // Per-run offsets and biases, walking: per force sensor (force, torque), and the IMU's.
   std::vector<Eigen::Vector3d> ft_force_offset, ft_torque_offset;
-  /// The period averages the sensors deliver (PlantConfig::sensor_oversampling > 1): per force
+  /// The period averages the sensors deliver (PlantConfig::period_mean_sensors): per force
   /// sensor the wrench in its frame S (force, torque about So), the PD torque by coordinate, the
   /// IMU's specific force in its frame; over the control period that ends at the next sample.
   struct SensorMeans {
     std::vector<Eigen::Matrix<double, 6, 1>> wrench_S;
     Eigen::VectorXd tau;
     Eigen::Vector3d a_I = Eigen::Vector3d::Zero();
-  } means, sums;
+  } means, sums, step_start, step_end;
   Eigen::Vector3d gyro_bias = Eigen::Vector3d::Zero(), accel_bias = Eigen::Vector3d::Zero();
 
   std::vector<PdJoint> pd;  ///< by independent coordinate
@@ -502,12 +502,13 @@ struct Plant::Impl {
   void stabilize(const SimTK::State& s);
   void placeAndSettle();
   void advance();
+  void stepTo(double t);
   /// The wrench of force sensor k in its frame S (force, torque about So) at state s.
   Eigen::Matrix<double, 6, 1> sensorWrench(int k, const SimTK::State& s) const;
   /// The IMU's specific force in its frame at state s (realized through Acceleration).
   Eigen::Vector3d specificForce(const SimTK::State& s) const;
-  /// Adds w times the sensors' instantaneous values at s to sums (oversampling).
-  void accumulate(const SimTK::State& s, double w);
+  /// The sensors' instantaneous values at s (realized through Acceleration) into r.
+  void readInstant(const SimTK::State& s, SensorMeans* r) const;
   void sampleInto(SensorFrame* sensors, TruthFrame* truth);
 };
 
@@ -938,7 +939,8 @@ void Plant::Impl::build() {
   integ->setAccuracy(c.accuracy);
   integ->setAllowInterpolation(false);
   integ->setMaximumStepSize(period);
-  integ->setReturnEveryInternalStep(false);
+  // The period means integrate the readings over the internal steps (Plant::Impl::stepUntil).
+  integ->setReturnEveryInternalStep(c.period_mean_sensors);
   integ->initialize(state);
 }
 
@@ -1299,45 +1301,49 @@ void Plant::Impl::stabilize(const SimTK::State& s) {
   }
 }
 
+// Steps the integrator to the period's end t, accumulating the period means over its internal
+// steps. One restart of the integrator (order 1, a new Jacobian) on failure before giving up with
+// the plant's time and the robot's tilt rather than the integrator's message alone.
+void Plant::Impl::stepTo(double t) {
+  while (integ->getTime() < t) {
+    try {
+      const double t0 = integ->getTime();
+      integ->stepTo(t, t);
+      if (config.period_mean_sensors && integ->getTime() > t0) {
+        // The trapezoid over this internal step (its end already realized by the integrator):
+        // the steps are short where the state, and so the contact forces, change fast.
+        readInstant(integ->getState(), &step_end);
+        const double w = 0.5 * (integ->getTime() - t0) / period;
+        for (size_t k = 0; k < sums.wrench_S.size(); ++k)
+          sums.wrench_S[k] += w * (step_start.wrench_S[k] + step_end.wrench_S[k]);
+        sums.tau += w * (step_start.tau + step_end.tau);
+        sums.a_I += w * (step_start.a_I + step_end.a_I);
+        std::swap(step_start, step_end);
+      }
+    } catch (const std::exception& e) {
+      if (retried_step)
+        throw std::runtime_error("Plant: the simulation failed at plant time " +
+                                 std::to_string(plantTime(integ->getState())) + " s (base tilt " +
+                                 std::to_string(baseTiltDeg()) + " degrees): " + e.what());
+      retried_step = true;
+      ++stats.failed_step;
+      integ->updAdvancedState().invalidateAllCacheAtOrAbove(SimTK::Stage::Dynamics);
+      integ->reinitialize(SimTK::Stage::Dynamics, false);
+    }
+  }
+}
+
 void Plant::Impl::advance() {
   ++period_index;
   const double t_next = static_cast<double>(period_index) * period;
-  // Oversampled sensors: the period's mean by the trapezoid rule over m sub-intervals. Each
-  // sub-instant is a report time of the integrator, which ends a step there (on rubber soles
-  // m = 8 doubles a pushed run's cost).
-  const int m = std::max(1, config.sensor_oversampling);
-  const double t_start = integ->getTime();
-  if (m > 1) {
+  if (config.period_mean_sensors) {
     for (auto& w : sums.wrench_S) w.setZero();
     sums.tau.setZero();
     sums.a_I.setZero();
-    accumulate(integ->getState(), 0.5);
+    readInstant(integ->getState(), &step_start);
   }
-  for (int i = 1; i <= m; ++i) {
-    const double t_i = i == m ? t_next : t_start + (t_next - t_start) * i / m;
-    while (integ->getTime() < t_i) {
-      try {
-        integ->stepTo(t_i, t_next);
-      } catch (const std::exception& e) {
-        // One restart of the integrator (order 1, a new Jacobian) before giving up with the
-        // plant's time and the robot's tilt rather than the integrator's message alone.
-        if (retried_step)
-          throw std::runtime_error("Plant: the simulation failed at plant time " +
-                                   std::to_string(plantTime(integ->getState())) + " s (base tilt " +
-                                   std::to_string(baseTiltDeg()) + " degrees): " + e.what());
-        retried_step = true;
-        ++stats.failed_step;
-        integ->updAdvancedState().invalidateAllCacheAtOrAbove(SimTK::Stage::Dynamics);
-        integ->reinitialize(SimTK::Stage::Dynamics, false);
-      }
-    }
-    if (m > 1) accumulate(integ->getState(), i == m ? 0.5 : 1.0);
-  }
-  if (m > 1) {
-    for (size_t k = 0; k < sums.wrench_S.size(); ++k) means.wrench_S[k] = sums.wrench_S[k] / m;
-    means.tau = sums.tau / m;
-    means.a_I = sums.a_I / m;
-  }
+  stepTo(t_next);
+  if (config.period_mean_sensors) means = sums;
   retried_step = false;
   if (stab.running) stabilize(integ->getState());
   // A restart (order 1, a new finite-difference Jacobian: 87 evaluations of the dynamics) only
@@ -1356,7 +1362,9 @@ void Plant::Impl::advance() {
 void Plant::Impl::placeAndSettle() {
   means.wrench_S.assign(feet.size(), Eigen::Matrix<double, 6, 1>::Zero());
   means.tau = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(pd.size()));
-  sums = means;
+  sums = step_start = step_end = means;
+  // The first sample's "period" is the initial instant.
+  if (config.period_mean_sensors) readInstant(integ->getState(), &means);
   const long n = std::lround(config.settle_time / period);
   // Base damping with a time constant of 1/20 s for the whole robot's translation and rotation.
   const double m = std::max(robot.totalMass(), 1e-3);
@@ -1437,13 +1445,11 @@ Eigen::Vector3d Plant::Impl::specificForce(const SimTK::State& s) const {
   return R_IW * (a_W - Eigen::Vector3d(0, 0, -config.gravity));
 }
 
-void Plant::Impl::accumulate(const SimTK::State& s, double w) {
+void Plant::Impl::readInstant(const SimTK::State& s, SensorMeans* r) const {
   sb.system.realize(s, SimTK::Stage::Acceleration);
-  for (size_t k = 0; k < feet.size(); ++k)
-    sums.wrench_S[k] += w * sensorWrench(static_cast<int>(k), s);
-  for (size_t i = 0; i < pd.size(); ++i)
-    sums.tau[static_cast<Eigen::Index>(i)] += w * pdTorque(pd[i], s);
-  sums.a_I += w * specificForce(s);
+  for (size_t k = 0; k < feet.size(); ++k) r->wrench_S[k] = sensorWrench(static_cast<int>(k), s);
+  for (size_t i = 0; i < pd.size(); ++i) r->tau[static_cast<Eigen::Index>(i)] = pdTorque(pd[i], s);
+  r->a_I = specificForce(s);
 }
 
 void Plant::Impl::sampleInto(SensorFrame* sensors, TruthFrame* truth) {
@@ -1451,7 +1457,7 @@ void Plant::Impl::sampleInto(SensorFrame* sensors, TruthFrame* truth) {
   sb.system.realize(s, SimTK::Stage::Acceleration);
   const double t = static_cast<double>(sample) * period;
   const int n = robot.dof();
-  const bool oversampled = config.sensor_oversampling > 1;
+  const bool oversampled = config.period_mean_sensors;
   if (sensors) {
     if (sensors->q.size() != n || sensors->wrenches.size() != layout.force_sensors.size())
       sensors->resize(layout);

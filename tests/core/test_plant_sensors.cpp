@@ -145,10 +145,10 @@ TEST(PlantSensors, ImuBiasesAndForceOffsetsWalk) {
   EXPECT_GT((walking[0].imu.w_WI_I - still[0].imu.w_WI_I).cwiseAbs().maxCoeff(), 0.002);
 }
 
-// Oversampled sensors report the period's mean: under a vertical push ramped at r = 125 N/s the
+// Period-mean sensors report the period's mean: under a vertical push ramped at r = 125 N/s the
 // feet's summed load reads r T / 2 (0.31 N) below the instantaneous one (the mean over [t - T, t]
 // is the load at t - T / 2), and the same as it at rest. A restart gives the same bits again.
-TEST(PlantSensors, OversampledReadingsAreThePeriodMean) {
+TEST(PlantSensors, PeriodMeanReadingsAreThePeriodMean) {
   const RobotModel& robot = ownRobot();
   PlantConfig pc;
   pc.settle_time = 0.5;
@@ -166,7 +166,7 @@ TEST(PlantSensors, OversampledReadingsAreThePeriodMean) {
   };
   std::vector<SensorFrame> instant, mean, again;
   Plant(robot, pc).run(0.9, &instant, nullptr);
-  pc.sensor_oversampling = 8;
+  pc.period_mean_sensors = true;
   Plant plant(robot, pc);
   plant.run(0.9, &mean, nullptr);
   plant.restart(pc.seed, pc.contacts);
@@ -182,6 +182,9 @@ TEST(PlantSensors, OversampledReadingsAreThePeriodMean) {
       ++n;
     }
     EXPECT_EQ(load(mean[k]), load(again[k])) << "t = " << t;
+    // The means are taken on the interpolant: the trajectory (encoders, gyro) is the same bits.
+    EXPECT_EQ(instant[k].q, mean[k].q) << "t = " << t;
+    EXPECT_EQ(instant[k].imu.w_WI_I, mean[k].imu.w_WI_I) << "t = " << t;
   }
   lag /= n;
   std::printf("|instant - mean| at rest %.2g N; under the ramp %.4f N (r T / 2 = %.4f N)\n", rest,

@@ -412,7 +412,7 @@ TEST(MultiContactSim, RubberSolesPeriodMeansAndTheMidpointMomentumResidual) {
   const RobotModel& robot = ownRobot();
   SimSetup s = noiseFree(robot);
   s.plant.contact.sole_modulus = PlantContact::kRubberModulus;
-  s.plant.sensor_oversampling = 8;
+  s.plant.period_mean_sensors = true;
   s.observer.residual = ObserverConfig::Residual::kMomentum;
   s.observer.model_at_midpoint = true;
   const Eigen::Vector3d dir(-1, 0, 0);

@@ -89,7 +89,7 @@ struct ObserverConfig {
   double momentum_gain = 50.0;
   /// kMomentum only: evaluate the model (M, h, the sensors' Jacobians and frames) at the period's
   /// midpoint, the mean of the last two samples' q, dq, base rate and orientation. Set it for
-  /// sensors that report the period's mean (PlantConfig::sensor_oversampling > 1, oversampling
+  /// sensors that report the period's mean (PlantConfig::period_mean_sensors, oversampling
   /// F/T sensors): the discrete identity M (nu_k - nu_{k-1}) = T mean(tau + J^T w - h) then holds
   /// to O(T^2) also when a sole point lifts or slips inside the period (docs/plant.md, "Sensor
   /// timing"). The estimate is then the period's mean contact force (T / 2 older).

@@ -352,17 +352,19 @@ struct PlantConfig {
   enum class Integrator { kCPodes, kRungeKuttaMerson, kRungeKutta3, kSemiExplicitEuler2 };
   Integrator integrator = Integrator::kCPodes;
   double accuracy = 1e-3;  ///< the integrator's relative error tolerance
-  /// Anti-aliased sensors: m > 1 makes the force/torque sensors, the motor torque readings and
-  /// the accelerometer report their mean over the control period that ends at the sample (the
-  /// trapezoid rule over m sub-intervals, as an oversampling sensor with a boxcar decimation
-  /// filter or a delta-velocity IMU delivers), noise and offsets added to the mean as before.
-  /// Encoders, joint rates, gyro and orientation stay instantaneous (an observer differences
-  /// them). 1 = every reading at the sample instant. Off by default: it removes most of the
-  /// residual's spikes at sole events only for an observer whose discrete identity matches
-  /// period means (the momentum residual with its model at the period's midpoint); the default
-  /// acceleration residual gets worse with it (docs/plant.md, "Sensor timing"). Cost: each
-  /// sub-instant ends an integrator step.
-  int sensor_oversampling = 1;
+  /// Period-mean sensors: the force/torque sensors, the motor torque readings and the
+  /// accelerometer report their mean over the control period that ends at the sample, as an
+  /// oversampling sensor with a boxcar decimation filter or a delta-velocity IMU delivers; noise
+  /// and offsets are added to the mean as before. Encoders, joint rates, gyro and orientation stay
+  /// instantaneous (an observer differences them). The mean is the trapezoid rule over the
+  /// integrator's own internal steps (short where the state and so the contact forces change
+  /// fast): no extra integrator steps, the trajectory is the same bits as without it, and the cost
+  /// is one realization per period. false =
+  /// every reading at the sample instant. It removes the residual's spikes at sole events for an
+  /// observer whose discrete identity matches period means (the momentum residual with its model
+  /// at the period's midpoint, ObserverConfig::model_at_midpoint); the acceleration residual gets
+  /// worse with it (docs/plant.md, "Sensor timing").
+  bool period_mean_sensors = false;
   double gravity = 9.81;
 };
 
