@@ -32,6 +32,7 @@ simulation:
   rate: 200
   seed: 1
   feet: compliant
+  soles: sink           # the 1 mm sink these figures were made on (default: rubber)
   joint_friction:
     "*": {coulomb: 0.1, static: 0.15, viscous: 0.05}
     r_elbow: {coulomb: 2.0, static: 3.0, viscous: 0.3}
@@ -40,6 +41,7 @@ simulation:
 
 sensors:
   noise: realistic
+  period_means: false   # instantaneous readings, as the acceleration residual expects
 
 # Pushes normal to the front of the link (frame: link, so they follow the link).
 contacts:

@@ -27,9 +27,11 @@ simulation:
   rate: 200
   seed: 2018
   feet: compliant
+  soles: sink           # the 1 mm sink these figures were made on (default: rubber)
 
 sensors:
   noise: none
+  period_means: false   # instantaneous readings, as the acceleration residual expects
 
 # Pushes into the link covers (frame: link, they follow the links): 25 N into the back of the left
 # elbow link and the front of the right one, 20 N into the forehead, each with a component along

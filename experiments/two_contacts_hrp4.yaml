@@ -28,12 +28,14 @@ simulation:
   rate: 200
   seed: 1
   feet: compliant
+  soles: sink           # the 1 mm sink these figures were made on (default: rubber)
   joint_friction:
     "*": {coulomb: 0.1, static: 0.15, viscous: 0.05}
   model_error: 5      # percent, in the observer's model only
 
 sensors:
   noise: realistic
+  period_means: false   # instantaneous readings, as the acceleration residual expects
 
 # Pushes of 30 N into the covers (27 N into the surface, 13 N along it, loading the elbow joint;
 # frame: link, they follow the links): the back of the left elbow link, the front of the right one.

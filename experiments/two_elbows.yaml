@@ -29,9 +29,11 @@ simulation:
   rate: 200
   seed: 2018
   feet: compliant
+  soles: sink           # the 1 mm sink these figures were made on (default: rubber)
 
 sensors:
   noise: none
+  period_means: false   # instantaneous readings, as the acceleration residual expects
 
 contacts:
   - name: left elbow

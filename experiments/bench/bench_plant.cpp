@@ -47,8 +47,8 @@ BENCHMARK(BM_PlantRealTimeFactor)->Unit(benchmark::kSecond)->Iterations(1);
 
 // A dynamic sweep's plant alone: one plant settled for 0.5 s, then 12 trials restarted from it
 // (Plant::restart), each 1 s of a push ramped in over 0.2 s from 0.3 s and held (20-35 N on an
-// elbow, a wrist or a shoulder, sideways, forward or back), on the 1 mm sink (argument 0) or rubber
-// soles (1). rtf_per_cpu = simulated trial time per CPU second (process CPU time); the
+// elbow, a wrist or a shoulder, sideways, forward or back), on the 1 mm sink (argument 0), rubber
+// soles (1) or rubber soles with period-mean sensors (2, PlantConfig::period_mean_sensors). rtf_per_cpu = simulated trial time per CPU second (process CPU time); the
 // integrator's work per control period and the restarts by cause over all trials; real_* the
 // evaluations of the dynamics per period in the first 50 ms after the restart, the rest of the
 // quiet phase, the ramp and the hold; ref_d1_rms, ref_d2_rms the first and second differences of
@@ -59,7 +59,8 @@ void BM_PlantTrials(benchmark::State& state) {
   proprio::PlantConfig config;
   config.settle_time = 0.5;
   config.noise = proprio::NoiseConfig::realistic();
-  config.contact.sole_modulus = state.range(0) == 1 ? proprio::PlantContact::kRubberModulus : 0.0;
+  config.contact.sole_modulus = state.range(0) >= 1 ? proprio::PlantContact::kRubberModulus : 0.0;
+  config.period_mean_sensors = state.range(0) == 2;
   const char* links[] = {"r_elbow_link", "l_wrist_pitch_link", "r_shoulder_roll_link"};
   const Eigen::Vector3d dirs[] = {{0, 1, 0}, {1, 0, 0}, {-1, 0, 0}, {0, -1, 0}};
   constexpr int kTrials = 12;
@@ -130,6 +131,6 @@ void BM_PlantTrials(benchmark::State& state) {
   state.counters["restarts_failed"] = static_cast<double>(restarts.failed_step);
   state.counters["foot_absorbed"] = static_cast<double>(restarts.foot_absorbed);
 }
-BENCHMARK(BM_PlantTrials)->Arg(0)->Arg(1)->Unit(benchmark::kSecond)->Iterations(1);
+BENCHMARK(BM_PlantTrials)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kSecond)->Iterations(1);
 
 }  // namespace

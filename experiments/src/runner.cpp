@@ -167,6 +167,7 @@ nlohmann::json configJson(const ObserverConfig& c, double threshold) {
           {"filter_damping", c.filter_damping},
           {"delay_matching", c.delay_matching},
           {"momentum_gain", c.momentum_gain},
+          {"model_at_midpoint", c.model_at_midpoint},
           {"joint_threshold_Nm", c.joint_threshold},
           {"joint_thresholds_Nm", c.joint_thresholds},
           {"joint_friction_Nm", c.joint_friction},

@@ -219,6 +219,9 @@ class Parser {
     if (root["sensors"]) parseSensors(root["sensors"]);
     if (root["contacts"]) parseContacts(root["contacts"]);
     if (root["observer"]) sc_->observer = parseObserver(root["observer"], "observer", false);
+    // The momentum residual's model at the period's midpoint follows the sensors
+    // (docs/scenario.md): it is the discrete identity of period-mean readings.
+    if (!sc_->observer.midpoint) sc_->observer.midpoint = sc_->sensors.period_means;
     if (root["observer_variants"]) {
       parseVariants(root["observer_variants"]);
     } else {
@@ -389,7 +392,9 @@ class Parser {
   }
 
   void parseSensors(const YAML::Node& n) {
-    checkKeys(n, "sensors", {"noise"});
+    checkKeys(n, "sensors", {"noise", "period_means"});
+    if (n["period_means"])
+      sc_->sensors.period_means = boolean(n["period_means"], "sensors.period_means");
     const YAML::Node noise = n["noise"];
     if (!noise) return;
     const std::vector<std::string> presets{"none", "realistic"};
@@ -460,6 +465,7 @@ class Parser {
                                    "filter_damping",
                                    "delay_matching",
                                    "momentum_gain",
+                                   "midpoint",
                                    "joint_threshold",
                                    "joint_thresholds",
                                    "joint_friction",
@@ -514,6 +520,7 @@ class Parser {
       o.filter_damping = positive(n["filter_damping"], path + ".filter_damping", "");
     if (n["delay_matching"])
       o.delay_matching = boolean(n["delay_matching"], path + ".delay_matching");
+    if (n["midpoint"]) o.midpoint = boolean(n["midpoint"], path + ".midpoint");
     if (n["friction_margin"])
       o.friction_margin = positive(n["friction_margin"], path + ".friction_margin", "");
     for (const char* key : {"joint_thresholds", "joint_friction", "joint_stiffness"}) {
@@ -590,6 +597,7 @@ ScenarioObserver ScenarioObserver::mergedWith(const ScenarioObserver& over) cons
     o.threshold_ratio = over.threshold_ratio;
   }
   take(o.residual, over.residual);
+  take(o.midpoint, over.midpoint);
   take(o.isolation, over.isolation);
   take(o.rows, over.rows);
   take(o.surface, over.surface);
@@ -854,6 +862,7 @@ PlantConfig toPlantConfig(const Scenario& sc, const RobotModel& robot) {
   config.posture = sc.robot.posture;
   config.stabilizer.enabled = sc.simulation.stabilizer;
   config.contact.sole_modulus = soleModulus(sc.simulation.soles);
+  config.period_mean_sensors = sc.sensors.period_means;
   config.joint_friction = sc.simulation.joint_friction;
   config.joint_friction.erase("*");
   if (auto all = sc.simulation.joint_friction.find("*"); all != sc.simulation.joint_friction.end())
@@ -950,6 +959,7 @@ ObserverConfig toObserverConfig(const ScenarioObserver& o, double rate) {
   if (o.filter_damping) c.filter_damping = *o.filter_damping;
   if (o.delay_matching) c.delay_matching = *o.delay_matching;
   if (o.momentum_gain) c.momentum_gain = *o.momentum_gain;
+  if (o.midpoint) c.model_at_midpoint = *o.midpoint;
   if (o.tare) c.tare_time = *o.tare;
   if (o.joint_threshold) c.joint_threshold = *o.joint_threshold;
   if (o.joint_thresholds) c.joint_thresholds = *o.joint_thresholds;

@@ -169,12 +169,11 @@ TEST(Scenario, ParsesEveryKey) {
   EXPECT_DOUBLE_EQ(pc.joint_friction.at("r_elbow").coulomb, 1.0);
   EXPECT_DOUBLE_EQ(pc.joint_friction.at("l_knee").coulomb, 0.1);  // from "*"
   EXPECT_EQ(pc.feet, PlantConfig::Feet::kWelded);
-  EXPECT_EQ(sc.simulation.soles, ScenarioSimulation::Soles::kSink);
-  EXPECT_DOUBLE_EQ(pc.contact.sole_modulus, 0.0);  // the 1 mm sink by default
-  EXPECT_DOUBLE_EQ(
-      toPlantConfig(parse(edit("feet: welded", "feet: welded\n  soles: rubber")), robot())
-          .contact.sole_modulus,
-      PlantContact::kRubberModulus);
+  EXPECT_EQ(sc.simulation.soles, ScenarioSimulation::Soles::kRubber);
+  EXPECT_DOUBLE_EQ(pc.contact.sole_modulus, PlantContact::kRubberModulus);  // rubber by default
+  EXPECT_TRUE(pc.period_mean_sensors);
+  const Scenario sink = parse(edit("feet: welded", "feet: welded\n  soles: sink"));
+  EXPECT_DOUBLE_EQ(toPlantConfig(sink, robot()).contact.sole_modulus, 0.0);
   const ObserverConfig oc = toObserverConfig(sc.variants[1].observer, 200.0);
   EXPECT_EQ(oc.isolation, ObserverConfig::Isolation::kRobust);
   EXPECT_DOUBLE_EQ(oc.threshold_abs, 8.0);
@@ -190,6 +189,21 @@ TEST(Scenario, DefaultsFitANewUserAndTheStabilizerSwitches) {
   const ObserverConfig oc = toObserverConfig(sc.variants[0].observer, 200.0);
   EXPECT_EQ(oc.isolation, ObserverConfig::Isolation::kRobust);
   EXPECT_EQ(oc.selection, ObserverConfig::Selection::kPush);
+  // The paper's acceleration residual on the default rubber soles with period-mean sensors; the
+  // momentum residual's midpoint model follows the sensors.
+  EXPECT_EQ(oc.residual, ObserverConfig::Residual::kAcceleration);
+  EXPECT_TRUE(oc.model_at_midpoint);
+  EXPECT_TRUE(toPlantConfig(sc, robot()).period_mean_sensors);
+  EXPECT_DOUBLE_EQ(toPlantConfig(sc, robot()).contact.sole_modulus, PlantContact::kRubberModulus);
+  Scenario instant = parse(minimal + "sensors: {period_means: false}\n");
+  validateScenario(&instant, robot());
+  EXPECT_FALSE(toPlantConfig(instant, robot()).period_mean_sensors);
+  EXPECT_FALSE(toObserverConfig(instant.variants[0].observer, 200.0).model_at_midpoint);
+  Scenario named = parse(minimal + "observer: {residual: acceleration, midpoint: false}\n" +
+                         "observer_variants: [{name: m, residual: momentum, midpoint: true}]\n");
+  EXPECT_EQ(toObserverConfig(named.variants[0].observer, 200.0).residual,
+            ObserverConfig::Residual::kAcceleration);
+  EXPECT_TRUE(toObserverConfig(named.variants[1].observer, 200.0).model_at_midpoint);
   EXPECT_TRUE(toPlantConfig(sc, robot()).stabilizer.enabled);
   Scenario off = parse("robot: {urdf: " + test::ownModelUrdf() +
                        "}\nsimulation: {duration: 1.0, stabilizer: false}\n");
@@ -201,6 +215,9 @@ TEST(Scenario, DefaultsFitANewUserAndTheStabilizerSwitches) {
   const ObserverConfig po = toObserverConfig(paper.variants[0].observer, 200.0);
   EXPECT_EQ(po.isolation, ObserverConfig::Isolation::kPaper);
   EXPECT_EQ(po.selection, ObserverConfig::Selection::kPull);
+  EXPECT_EQ(po.residual, ObserverConfig::Residual::kAcceleration);
+  EXPECT_EQ(paper.simulation.soles, ScenarioSimulation::Soles::kSink);
+  EXPECT_FALSE(paper.sensors.period_means);
 }
 
 TEST(Scenario, PaperScenariosAreValid) {
@@ -423,6 +440,10 @@ TEST(Scenario, RefusesWrongTypes) {
   EXPECT_NE(soles.find("s.yaml:10: simulation.soles: expected one of sink, rubber, got 'cork'"),
             std::string::npos)
       << soles;
+  const std::string means = refusal(edit("sensors:\n", "sensors:\n  period_means: often\n"));
+  EXPECT_NE(means.find("s.yaml:45: sensors.period_means: expected true or false, got 'often'"),
+            std::string::npos)
+      << means;
   const std::string feet = refusal(edit("feet: welded", "feet: glued"));
   EXPECT_NE(feet.find("s.yaml:9: simulation.feet: expected one of compliant, welded, got 'glued'"),
             std::string::npos)

@@ -58,10 +58,11 @@ struct ScenarioSimulation {
   double model_error = 0.0;  ///< percent, given to the observer's model only
   /// The plant's standing stabilizer (PlantStabilizer; on by default, see docs/scenario.md).
   bool stabilizer = true;
-  /// The compliant feet's soles (PlantContact, docs/plant.md): the 1 mm sink (default) or rubber
-  /// pads (sole_modulus 4 MPa).
+  /// The compliant feet's soles (PlantContact, docs/plant.md): rubber pads (sole_modulus 4 MPa,
+  /// the default: the pushes of docs/plant.md's push table lift no sole edge by 2 mm) or the 1 mm
+  /// sink (PlantContact's own default, which the paper files name to keep their figures).
   enum class Soles { kSink, kRubber };
-  Soles soles = Soles::kSink;
+  Soles soles = Soles::kRubber;
 };
 
 /// `sensors:` section.
@@ -71,6 +72,9 @@ struct ScenarioSensors {
   /// Per-channel standard deviations that override the preset (channel -> value, see
   /// noiseChannels()).
   std::map<std::string, double> noise_overrides;
+  /// The F/T sensors, motor torques and accelerometer report their mean over the control period
+  /// (PlantConfig::period_mean_sensors); false = the instantaneous readings (the paper files).
+  bool period_means = true;
 };
 
 /// One external force of `contacts:`.
@@ -93,6 +97,9 @@ struct ScenarioObserver {
   std::optional<double> threshold_abs;    ///< N (`threshold: 6.0`)
   std::optional<double> threshold_ratio;  ///< of m g (`threshold: 1.5%`)
   std::optional<std::string> residual;    ///< acceleration | momentum
+  /// The momentum residual's model at the period's midpoint (ObserverConfig::model_at_midpoint);
+  /// a scenario's parser sets it to sensors.period_means when `observer:` does not name it.
+  std::optional<bool> midpoint;
   std::optional<std::string> isolation;   ///< paper | robust
   std::optional<std::string> rows;        ///< chain | all
   std::optional<std::string> surface;     ///< mesh | hull | subtree
