@@ -5,10 +5,12 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <string>
 #include <vector>
 
+#include "proprio/core/multibody.h"
 #include "proprio/core/observer.h"
 #include "proprio/core/plant.h"
 #include "proprio/core/urdf_loader.h"
@@ -185,6 +187,96 @@ TEST(ObserverSim, NoFalseDetectionWithRealisticNoise) {
     EXPECT_EQ(detected, 0);
     EXPECT_LT(worst, 0.5 * obs.threshold());
   }
+}
+
+// Rubber soles, the new user's observer (momentum residual, model at the period's midpoint),
+// at rest under realistic noise. The stiff soles leave the standing robot creeping by a few
+// microradians per second (the hip pitch joints 10-16 urad in 3 s), so joints cross encoder counts
+// (4.8e-5 rad), which the sink-soled robot never does at rest. A count crossing is a step of res
+// in the reading, a pulse lp res / T in the reported rate (lp the 50 Hz low-pass's gain per
+// sample), a momentum error M_f,j lp res / T in the base force rows (M_f,j = m dc/dq_j, the
+// joint's column of the linear momentum) and, through the momentum observer's gain, a force
+// K lp res / T |M_f,j| in the sample of the crossing (1.0 N per hip pitch joint; the mirrored
+// hips cross together). The run with counts resolved (encoder_resolution 0, every other draw the
+// same, the same trajectory) meets the test above's margin; the difference between the runs is
+// the crossings' derived response, and the budget of both stays below the threshold.
+TEST(ObserverSim, RubberSolesAtRestEncoderCountsAreTheOnlyExcess) {
+  const RobotModel& robot = ownRobot();
+  ObserverConfig oc;
+  oc.residual = ObserverConfig::Residual::kMomentum;
+  oc.model_at_midpoint = true;
+  PlantConfig pc;
+  pc.contact.sole_modulus = PlantContact::kRubberModulus;
+  pc.noise = NoiseConfig::realistic();
+  pc.seed = 11;
+  PlantConfig resolved = pc;
+  resolved.noise.encoder_resolution = 0.0;
+  const NoiseFigures nf = pc.noise.figures();
+  const double T = 1.0 / pc.rate, res = nf.encoder_resolution;
+  const double lp = 1.0 - std::exp(-2.0 * M_PI * nf.velocity_cutoff * T);
+  Plant plant(robot, pc), plant_r(robot, resolved);
+  Observer obs(robot, plant.layout(), oc), obs_r(robot, plant_r.layout(), oc);
+  // The base force rows of M at the standing posture: M_f,j = m dc/dq_j (3 x n).
+  Multibody mb(robot, oc.gravity);
+  MultibodyWorkspace ws(mb);
+  setState(mb, ws, plant.trueState());
+  const int n = robot.dof();
+  Eigen::MatrixXd M_f(3, n);
+  Eigen::VectorXd unit = Eigen::VectorXd::Zero(mb.nv()), Mv(mb.nv());
+  for (int j = 0; j < n; ++j) {
+    unit[6 + j] = 1.0;
+    multiplyByM(mb, ws, unit, &Mv);
+    unit[6 + j] = 0.0;
+    M_f.col(j) = Mv.segment<3>(3);
+  }
+  // The excess the quantization error eps = q_read - q predicts (the layout's joint order is the
+  // coordinates'): the plant's rate filter e += lp (d eps / T - e), the momentum error M_f e, the
+  // momentum observer r += K T (M_f (e - e_prev) / T - r). One count crossing of joint j peaks at
+  // K lp res / T |M_f,j| in its sample.
+  Eigen::VectorXd eps = Eigen::VectorXd::Zero(n), eps_prev = eps, e = eps, e_prev = eps;
+  Eigen::Vector3d predicted = Eigen::Vector3d::Zero();
+  const double KT = std::min(1.0, oc.momentum_gain * T);
+  SensorFrame frame, frame_r;
+  int detected = 0, crossings = 0;
+  double worst = 0, worst_r = 0, excess_max = 0, predicted_max = 0, miss = 0;
+  bool first = true;
+  while (plant.time() < 10.0) {
+    plant.step(&frame, nullptr);
+    plant_r.step(&frame_r, nullptr);
+    const Estimate& est = obs.update(frame);
+    const Estimate& est_r = obs_r.update(frame_r);
+    ASSERT_EQ(frame.t, frame_r.t);
+    eps = frame.q - frame_r.q;
+    if (!first) {
+      crossings += static_cast<int>(std::lround((eps - eps_prev).cwiseAbs().sum() / res));
+      e_prev = e;
+      e += lp * ((eps - eps_prev) / T - e);
+      predicted += KT * (M_f * (e - e_prev) / T - predicted);
+    }
+    first = false;
+    eps_prev = eps;
+    const Eigen::Vector3d excess = est.f_W - est_r.f_W;
+    miss = std::max(miss, (excess - predicted).norm());
+    excess_max = std::max(excess_max, excess.norm());
+    predicted_max = std::max(predicted_max, predicted.norm());
+    detected += est.detected;
+    worst = std::max(worst, est.f_W.norm());
+    worst_r = std::max(worst_r, est_r.f_W.norm());
+  }
+  const int hip = robot.joints[robot.jointIndex("r_hip_pitch")].coordinate;
+  std::printf(
+      "rubber soles at rest, momentum residual at the midpoint: largest |f| %.3f N, counts "
+      "resolved %.3f N (threshold %.3f N); %d count crossings, excess over the resolved run "
+      "%.3f N, predicted from the counts %.3f N, largest difference %.3f N; a hip pitch count "
+      "%.3f N\n",
+      worst, worst_r, obs.threshold(), crossings, excess_max, predicted_max, miss,
+      oc.momentum_gain * lp * res / T * M_f.col(hip).norm());
+  EXPECT_EQ(detected, 0);
+  EXPECT_LT(worst_r, 0.5 * obs.threshold());
+  EXPECT_GT(crossings, 0);
+  EXPECT_GT(predicted_max, 0.5);
+  EXPECT_LT(miss, 0.05 * predicted_max);
+  EXPECT_LT(worst_r + predicted_max, obs.threshold());
 }
 
 // The paper's HRP-4 experiment: static friction in the elbow hides the elbow torque of a push on
