@@ -279,6 +279,47 @@ TEST(ObserverSim, RubberSolesAtRestEncoderCountsAreTheOnlyExcess) {
   EXPECT_LT(worst_r + predicted_max, obs.threshold());
 }
 
+// The same settings over several noise draws, with the standstill calibration a robot gets before
+// an experiment (ObserverConfig::tare_time). Without it the largest |f| at rest is mostly the
+// run's sensor bias (the F/T offsets, 0.5 N per sensor and axis, and the accelerometer bias,
+// 0.02 m/s^2 times the robot's mass: 1.07 N per axis), and on rubber soles one count crossing of
+// the hips adds 2 N: over 40 draws, 5 s each, 22 exceed half the threshold on rubber (10 on the
+// sink soles), none is detected, the largest is 5.05 N. The calibration removes the bias and
+// leaves the noise and the crossings after the window (40 draws, a 0.5 s window: largest 2.81 N).
+TEST(ObserverSim, RubberSolesAtRestCalibratedStaysUnderHalfTheThreshold) {
+  const RobotModel& robot = ownRobot();
+  ObserverConfig oc;
+  oc.residual = ObserverConfig::Residual::kMomentum;
+  oc.model_at_midpoint = true;
+  oc.tare_time = 0.5;
+  for (int seed : {11, 12, 13}) {
+    PlantConfig pc;
+    pc.contact.sole_modulus = PlantContact::kRubberModulus;
+    pc.noise = NoiseConfig::realistic();
+    pc.seed = static_cast<std::uint64_t>(seed);
+    Plant plant(robot, pc);
+    Observer obs(robot, plant.layout(), oc);
+    SensorFrame frame;
+    int detected = 0, samples = 0;
+    double worst = 0;
+    while (plant.time() < 3.0) {
+      plant.step(&frame, nullptr);
+      const Estimate& e = obs.update(frame);
+      detected += e.detected;
+      if (obs.calibrating()) continue;
+      ++samples;
+      worst = std::max(worst, e.f_W.norm());
+    }
+    std::printf(
+        "rubber soles at rest, seed %d, calibrated %.1f s: largest |f| %.3f N on %d samples "
+        "(threshold %.3f N), %d detections\n",
+        seed, oc.tare_time, worst, samples, obs.threshold(), detected);
+    EXPECT_EQ(detected, 0);
+    EXPECT_GT(samples, 400);
+    EXPECT_LT(worst, 0.5 * obs.threshold());
+  }
+}
+
 // The paper's HRP-4 experiment: static friction in the elbow hides the elbow torque of a push on
 // the elbow link. The paper's isolation reports the shoulder; the robust one, told the elbow's
 // friction, searches the successors' meshes with a line from the uncorrupted rows and reports the
