@@ -48,11 +48,12 @@ BENCHMARK(BM_PlantRealTimeFactor)->Unit(benchmark::kSecond)->Iterations(1);
 // A dynamic sweep's plant alone: one plant settled for 0.5 s, then 12 trials restarted from it
 // (Plant::restart), each 1 s of a push ramped in over 0.2 s from 0.3 s and held (20-35 N on an
 // elbow, a wrist or a shoulder, sideways, forward or back), on the 1 mm sink (argument 0), rubber
-// soles (1) or rubber soles with period-mean sensors (2, PlantConfig::period_mean_sensors). rtf_per_cpu = simulated trial time per CPU second (process CPU time); the
-// integrator's work per control period and the restarts by cause over all trials; real_* the
-// evaluations of the dynamics per period in the first 50 ms after the restart, the rest of the
-// quiet phase, the ramp and the hold; ref_d1_rms, ref_d2_rms the first and second differences of
-// the stabilizer's references from period to period over the hold (rad, the norm over the joints).
+// soles (1) or rubber soles with period-mean sensors (2, PlantConfig::period_mean_sensors).
+// rtf_per_cpu = simulated trial time per CPU second (process CPU time); the integrator's work per
+// control period and the restarts by cause over all trials; real_* the evaluations of the dynamics
+// per period in the first 50 ms after the restart, the rest of the quiet phase, the ramp and the
+// hold; ref_d1_rms, ref_d2_rms the first and second differences of the stabilizer's references from
+// period to period over the hold (rad, the norm over the joints).
 void BM_PlantTrials(benchmark::State& state) {
   const proprio::RobotModel robot = proprio::loadUrdf(
       std::string(PROPRIO_MODELS_DIR) + "/proprio_humanoid/urdf/proprio_humanoid.urdf");

@@ -201,9 +201,13 @@ TEST(Scenario, DefaultsFitANewUserAndTheStabilizerSwitches) {
   EXPECT_FALSE(toObserverConfig(instant.variants[0].observer, 200.0).model_at_midpoint);
   Scenario named = parse(minimal + "observer: {residual: acceleration, midpoint: false}\n" +
                          "observer_variants: [{name: m, residual: momentum, midpoint: true}]\n");
-  EXPECT_EQ(toObserverConfig(named.variants[0].observer, 200.0).residual,
+  EXPECT_EQ(toObserverConfig(named.observer, 200.0).residual,
             ObserverConfig::Residual::kAcceleration);
-  EXPECT_TRUE(toObserverConfig(named.variants[1].observer, 200.0).model_at_midpoint);
+  EXPECT_FALSE(toObserverConfig(named.observer, 200.0).model_at_midpoint);
+  ASSERT_EQ(named.variants.size(), 1u);
+  EXPECT_EQ(toObserverConfig(named.variants[0].observer, 200.0).residual,
+            ObserverConfig::Residual::kMomentum);
+  EXPECT_TRUE(toObserverConfig(named.variants[0].observer, 200.0).model_at_midpoint);
   EXPECT_TRUE(toPlantConfig(sc, robot()).stabilizer.enabled);
   Scenario off = parse("robot: {urdf: " + test::ownModelUrdf() +
                        "}\nsimulation: {duration: 1.0, stabilizer: false}\n");
@@ -441,7 +445,7 @@ TEST(Scenario, RefusesWrongTypes) {
             std::string::npos)
       << soles;
   const std::string means = refusal(edit("sensors:\n", "sensors:\n  period_means: often\n"));
-  EXPECT_NE(means.find("s.yaml:45: sensors.period_means: expected true or false, got 'often'"),
+  EXPECT_NE(means.find("s.yaml:15: sensors.period_means: expected true or false, got 'often'"),
             std::string::npos)
       << means;
   const std::string feet = refusal(edit("feet: welded", "feet: glued"));

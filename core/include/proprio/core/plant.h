@@ -158,9 +158,11 @@ struct PlantContact {
   double stiffness = 0.0;
   double sink = 1e-3;  ///< m, the auto stiffness's static sink depth
   /// E of a rubber sole of Shore A 60-65, Pa (Gent's relation: 3.6-4.3 MPa; docs/plant.md). The
-  /// scenario's `simulation.soles: rubber` and the push table use it.
+  /// scenarios' default soles (`simulation.soles: rubber`, with period-mean sensors) and the push
+  /// table's.
   static constexpr double kRubberModulus = 4e6;
-  double sole_modulus = 0.0;     ///< E, Pa (0 = off; rubber: kRubberModulus)
+  /// E, Pa (0 = off, the 1 mm sink; rubber: kRubberModulus, the scenarios' default)
+  double sole_modulus = 0.0;
   double sole_thickness = 5e-3;  ///< t, m
   double dissipation = 100.0;    ///< c, s/m (Hunt-Crossley; docs/plant.md)
   double mu_static = 0.9;
@@ -359,11 +361,13 @@ struct PlantConfig {
   /// instantaneous (an observer differences them). The mean is the trapezoid rule over the
   /// integrator's own internal steps (short where the state and so the contact forces change
   /// fast): no extra integrator steps, the trajectory is the same bits as without it, and the cost
-  /// is one realization per period. false =
-  /// every reading at the sample instant. It removes the residual's spikes at sole events for an
-  /// observer whose discrete identity matches period means (the momentum residual with its model
-  /// at the period's midpoint, ObserverConfig::model_at_midpoint); the acceleration residual gets
-  /// worse with it (docs/plant.md, "Sensor timing").
+  /// is one realization per period (the scenarios' default, `sensors.period_means`). false =
+  /// every reading at the sample instant (the paper files). On the rubber soles, whose points lift
+  /// and slip inside a period under a push, the instantaneous readings alias those events into the
+  /// residual; with noise the period means keep the multi-contact estimator's figures
+  /// (docs/scenario.md), and without noise the momentum residual with its model at the midpoint
+  /// (ObserverConfig::model_at_midpoint) removes the events entirely (docs/plant.md, "Sensor
+  /// timing").
   bool period_mean_sensors = false;
   double gravity = 9.81;
 };

@@ -60,7 +60,7 @@ struct ScenarioSimulation {
   bool stabilizer = true;
   /// The compliant feet's soles (PlantContact, docs/plant.md): rubber pads (sole_modulus 4 MPa,
   /// the default: the pushes of docs/plant.md's push table lift no sole edge by 2 mm) or the 1 mm
-  /// sink (PlantContact's own default, which the paper files name to keep their figures).
+  /// sink (PlantContact's own default, which the shipped files name to keep their figures).
   enum class Soles { kSink, kRubber };
   Soles soles = Soles::kRubber;
 };
