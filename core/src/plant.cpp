@@ -1127,16 +1127,20 @@ double Plant::Impl::rockingFrequency(const std::vector<Eigen::Isometry3d>& X_RB,
   return w;
 }
 
-// The auto DCM gain: the loop's bandwidth k omega no faster than the legs' servo, 1 / lag (a
-// higher gain brings the model's ZMP to its bound sooner in a ramp, but through the lag it
-// oscillates: at k omega lag = 1.33 JVRC-1 tipped over under a sustained push, at 1.0 it holds),
-// and at most half the soles' rocking frequency (on soft soles the robot rocks heel to toe at a
-// few Hz; a DCM loop near that frequency drives the rocking: with the 1 mm sink, k = 3.3 rocked
-// the soak's robot from heel to toe between pushes until a push toppled it), within [1, 8].
+// The auto DCM gain: the loop's bandwidth k omega at three quarters of the legs' servo
+// bandwidth, 0.75 / lag. Measured on rubber soles (docs/plant.md), k omega lag = 1.33 made JVRC-1
+// rock and tip over under a sustained push, and below about 0.65 the sideways elbow pair topples
+// both robots before the model's ZMP reaches its bound. Within that window the integrator's work
+// grows with the gain (stiffer reference motion): 0.75 instead of 1.0 saves 12 % of the
+// evaluations of the dynamics on rubber and moves the soles less under the elbow pair. Also at
+// most half the soles' rocking frequency (on soft soles the robot rocks heel to toe at a few Hz;
+// a DCM loop near that frequency drives the rocking: with the 1 mm sink, k = 3.3 rocked the soak's
+// robot from heel to toe between pushes until a push toppled it), within [1, 8].
 double Plant::Impl::autoDcmGain(const std::vector<Eigen::Isometry3d>& X_RB,
                                 const Eigen::Isometry3d& X_WR) const {
   const StabilizerState& st = stab;
-  double k = st.lag > 0 ? 1.0 / (st.omega * st.lag) : 8.0;
+  constexpr double kServoShare = 0.75;  // k omega lag
+  double k = st.lag > 0 ? kServoShare / (st.omega * st.lag) : 8.0;
   k = std::min(k, 0.5 * rockingFrequency(X_RB, X_WR) / st.omega);
   return std::clamp(k, 1.0, 8.0);
 }
