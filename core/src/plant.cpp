@@ -1129,13 +1129,14 @@ double Plant::Impl::rockingFrequency(const std::vector<Eigen::Isometry3d>& X_RB,
 
 // The auto DCM gain: the loop's bandwidth k omega at three quarters of the legs' servo
 // bandwidth, 0.75 / lag. Measured on rubber soles (docs/plant.md), k omega lag = 1.33 made JVRC-1
-// rock and tip over under a sustained push, and below about 0.65 the sideways elbow pair topples
-// both robots before the model's ZMP reaches its bound. Within that window the integrator's work
-// grows with the gain (stiffer reference motion): 0.75 instead of 1.0 saves 12 % of the
-// evaluations of the dynamics on rubber and moves the soles less under the elbow pair. Also at
-// most half the soles' rocking frequency (on soft soles the robot rocks heel to toe at a few Hz;
-// a DCM loop near that frequency drives the rocking: with the 1 mm sink, k = 3.3 rocked the soak's
-// robot from heel to toe between pushes until a push toppled it), within [1, 8].
+// rock and tip over under a sustained push; at 0.6 the elbow pair toppled both robots in the
+// paper posture (the own robot pushed sideways, JVRC-1 backward), at 0.68 both held. Within that
+// window the integrator's work grows with the gain (a faster loop, faster references): 0.75
+// instead of 1.0 saves 12 % of the evaluations of the dynamics on rubber and moves the soles less
+// under the elbow pair. Also at most half the soles' rocking frequency (on soft soles the robot
+// rocks heel to toe at a few Hz; a DCM loop near that frequency drives the rocking: with the 1 mm
+// sink, k = 3.3 rocked the soak's robot from heel to toe between pushes until a push toppled it),
+// within [1, 8].
 double Plant::Impl::autoDcmGain(const std::vector<Eigen::Isometry3d>& X_RB,
                                 const Eigen::Isometry3d& X_WR) const {
   const StabilizerState& st = stab;

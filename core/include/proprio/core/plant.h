@@ -252,20 +252,22 @@ struct PlantGains {
 /// sqrt(g / z_c) (3.6 rad/s for the project's robot, 3.3 for JVRC-1); disturbance_time two
 /// control periods (the F/T wrench is read without noise; a sustained push ramped over 0.5 s
 /// needs a ZMP excursion of at least d' / omega, d' = f h / (m g T_ramp), and every period of
-/// estimation lag adds d' T to it); dcm_gain 1 / (omega lag), the DCM loop's bandwidth at the
-/// legs' servo bandwidth, and at most omega_r / (2 omega), half the soles' slowest rocking mode
-/// omega_r (the rigid robot tipping about the support centre against the soles' normal
-/// stiffness, less gravity), within [1, 8]: with rubber soles 3.3 on the project's robot, 3.0-3.3
-/// on JVRC-1 (omega_r 94 and 58 rad/s do not bind; a higher gain brings the model's ZMP to its
-/// bound sooner in a ramp, closer to the time-optimal bang-bang law, but through the servo lag it
-/// oscillates); with the default 1 mm sink omega_r is 9.8 and 8.7 rad/s and the gain 1.37 and
-/// 1.30 (a DCM loop near the rocking mode drives it: at 3.3 the soak's robot rocked heel to toe
-/// between pushes until one toppled it); margin a fifth of the narrowest foot
-/// dimension (2 cm on the project's robot, 1.7 cm on JVRC-1: the real ZMP runs up to 1.5 cm ahead
-/// of the model's through the servo lag, and a foot rolls once its CoP is within about 8 mm of the
-/// edge); single_foot_margin two fifths of it (4 cm, 3.4 cm: the far foot keeps about a quarter
-/// of the weight); max_shift 0.2 z_c; lag from the PD gains, which come from the mass
-/// (PlantGains). The mass cancels out of the LIPM.
+/// estimation lag adds d' T to it); dcm_gain 0.75 / (omega lag), the DCM loop's bandwidth at
+/// three quarters of the legs' servo bandwidth, and at most omega_r / (2 omega), half the soles'
+/// slowest rocking mode omega_r (the rigid robot tipping about the support centre against the
+/// soles' normal stiffness, less gravity), within [1, 8]: with rubber soles 2.5 on the project's
+/// robot, 2.25-2.5 on JVRC-1 (omega_r 94 and 58 rad/s do not bind; a higher gain brings the
+/// model's ZMP to its bound sooner in a ramp, closer to the time-optimal bang-bang law, but
+/// through the servo lag it oscillates, and it costs the implicit integrator more work; at
+/// 0.6 / (omega lag) the elbow pair toppled both robots in the paper posture, at 0.68 both held);
+/// with the default 1 mm
+/// sink omega_r is 9.8 and 8.7 rad/s and the gain 1.37 and 1.30 (a DCM loop near the rocking mode
+/// drives it: at 3.3 the soak's robot rocked heel to toe between pushes until one toppled it);
+/// margin a fifth of the narrowest foot dimension (2 cm on the project's robot, 1.7 cm on JVRC-1:
+/// the real ZMP runs up to 1.5 cm ahead of the model's through the servo lag, and a foot rolls once
+/// its CoP is within about 8 mm of the edge); single_foot_margin two fifths of it (4 cm, 3.4 cm:
+/// the far foot keeps about a quarter of the weight); max_shift 0.2 z_c; lag from the PD gains,
+/// which come from the mass (PlantGains). The mass cancels out of the LIPM.
 ///
 /// Limits (docs/plant.md): the push table of issue 8 (40 N at shoulder height, 2 x 30 N on the
 /// elbows, 8 directions, both robots and postures) is what it was designed against.
