@@ -209,6 +209,10 @@ TEST(ObserverSim, RubberSolesAtRestEncoderCountsAreTheOnlyExcess) {
   pc.contact.sole_modulus = PlantContact::kRubberModulus;
   pc.noise = NoiseConfig::realistic();
   pc.seed = 11;
+  // Session 7's auto DCM gain on rubber, 1 / (omega L) = 3.3, at which the standing robot creeps
+  // across counts; at today's 0.75 / (omega L) it stands still (this run: no crossing, largest
+  // |f| 2.426 N, the resolved run's figure).
+  pc.stabilizer.dcm_gain = 3.3;
   PlantConfig resolved = pc;
   resolved.noise.encoder_resolution = 0.0;
   const NoiseFigures nf = pc.noise.figures();

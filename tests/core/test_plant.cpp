@@ -5,6 +5,9 @@
 #include <cstdio>
 #include <sstream>
 #include <stdexcept>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "proprio/core/mesh_query.h"
 #include "proprio/core/multibody.h"
@@ -60,26 +63,38 @@ TEST(Plant, LayoutOfTheOwnModel) {
   EXPECT_DOUBLE_EQ(plant.time(), 0.0);
 }
 
+// The plant's own feet (the 1 mm sink, instantaneous readings) and a scenario's default (rubber
+// soles, period-mean sensors).
+std::vector<std::pair<std::string, PlantConfig>> soles() {
+  PlantConfig rubber;
+  rubber.contact.sole_modulus = PlantContact::kRubberModulus;
+  rubber.period_mean_sensors = true;
+  return {{"sink", PlantConfig{}}, {"rubber, period means", rubber}};
+}
+
 TEST(Plant, StandsTenSecondsWithoutDriftAndCarriesItsWeight) {
-  Plant plant(ownModel(), PlantConfig{});
-  FootSum sum{plant};
-  const Eigen::Vector3d p0 = plant.trueState().X_WB.translation();
-  EXPECT_NEAR(p0.z(), 0.0, 2.0);  // placed, not flung
-  const double W = weight(ownModel());
-  SensorFrame s;
-  double max_drift = 0, max_force_error = 0;
-  while (plant.time() < 10.0) {
-    plant.step(&s, nullptr);
-    max_drift = std::max(max_drift, (plant.trueState().X_WB.translation() - p0).norm());
-    if (std::lround(s.t * 200) % 20 == 0)
-      max_force_error = std::max(max_force_error, std::abs(sum(s).z() - W) / W);
+  for (const auto& [name, config] : soles()) {
+    SCOPED_TRACE(name);
+    Plant plant(ownModel(), config);
+    FootSum sum{plant};
+    const Eigen::Vector3d p0 = plant.trueState().X_WB.translation();
+    EXPECT_NEAR(p0.z(), 0.0, 2.0);  // placed, not flung
+    const double W = weight(ownModel());
+    SensorFrame s;
+    double max_drift = 0, max_force_error = 0;
+    while (plant.time() < 10.0) {
+      plant.step(&s, nullptr);
+      max_drift = std::max(max_drift, (plant.trueState().X_WB.translation() - p0).norm());
+      if (std::lround(s.t * 200) % 20 == 0)
+        max_force_error = std::max(max_force_error, std::abs(sum(s).z() - W) / W);
+    }
+    std::printf("%s: drift %.3g m, largest |sum Fz - m g| / m g %.3g\n", name.c_str(), max_drift,
+                max_force_error);
+    EXPECT_LT(max_drift, 1e-3);
+    EXPECT_LT(max_force_error, 5e-3);
+    // The IMU reads gravity as specific force, upward, at rest.
+    EXPECT_NEAR(s.imu.a_I.norm(), 9.81, 0.01);
   }
-  RecordProperty("max_drift_m", sci(max_drift));
-  RecordProperty("max_force_error", sci(max_force_error));
-  EXPECT_LT(max_drift, 1e-3);
-  EXPECT_LT(max_force_error, 5e-3);
-  // The IMU reads gravity as specific force, upward, at rest.
-  EXPECT_NEAR(s.imu.a_I.norm(), 9.81, 0.01);
 }
 
 // 25 N on the right hand, applied where a pusher moving along f meets the hand's cover: the
@@ -111,23 +126,26 @@ ExternalForce pushOnHand() {
 }
 
 TEST(Plant, ExternalForceShowsInTheFeet) {
-  PlantConfig config;
-  config.contacts = {pushOnHand()};
-  Plant plant(ownModel(), config);
-  FootSum sum{plant};
-  SensorFrame s;
-  TruthFrame truth;
-  plant.step(&s, &truth);
-  EXPECT_TRUE(truth.contacts.empty());
-  const Eigen::Vector3d before = sum(s);
-  while (plant.time() < 4.0) plant.step(&s, &truth);
-  ASSERT_EQ(truth.contacts.size(), 1u);
-  const Eigen::Vector3d f = pushOnHand().f;
-  EXPECT_TRUE(truth.contacts[0].f_W.isApprox(f, 1e-12));
-  EXPECT_EQ(plant.robot().bodies[truth.contacts[0].body].name, "r_hand_link");
-  const Eigen::Vector3d change = sum(s) - before;
-  RecordProperty("relative_error", sci((change + f).norm() / f.norm()));
-  EXPECT_LT((change + f).norm(), 0.01 * f.norm()) << "change " << change.transpose();
+  for (auto [name, config] : soles()) {
+    SCOPED_TRACE(name);
+    config.contacts = {pushOnHand()};
+    Plant plant(ownModel(), config);
+    FootSum sum{plant};
+    SensorFrame s;
+    TruthFrame truth;
+    plant.step(&s, &truth);
+    EXPECT_TRUE(truth.contacts.empty());
+    const Eigen::Vector3d before = sum(s);
+    while (plant.time() < 4.0) plant.step(&s, &truth);
+    ASSERT_EQ(truth.contacts.size(), 1u);
+    const Eigen::Vector3d f = pushOnHand().f;
+    EXPECT_TRUE(truth.contacts[0].f_W.isApprox(f, 1e-12));
+    EXPECT_EQ(plant.robot().bodies[truth.contacts[0].body].name, "r_hand_link");
+    const Eigen::Vector3d change = sum(s) - before;
+    std::printf("%s: |foot-load change + f| / |f| %.3g\n", name.c_str(),
+                (change + f).norm() / f.norm());
+    EXPECT_LT((change + f).norm(), 0.01 * f.norm()) << "change " << change.transpose();
+  }
 }
 
 // The floor is a contact model, not a weld: under a moderate push the feet stay where they are;
