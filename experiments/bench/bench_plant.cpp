@@ -1,5 +1,7 @@
 // Real-time factor of the simulation plant: 45 s of the project's 37-DoF humanoid at 200 Hz with
-// compliant feet (settling not counted), sensors sampled every period.
+// compliant feet (settling not counted), sensors sampled every period: on the 1 mm sink with
+// instantaneous readings (argument 0, PlantConfig's default) or a scenario's default rubber soles
+// with period-mean sensors (1).
 #include <benchmark/benchmark.h>
 
 #include <chrono>
@@ -20,6 +22,10 @@ void BM_PlantRealTimeFactor(benchmark::State& state) {
   config.rate = 200.0;
   config.feet = proprio::PlantConfig::Feet::kCompliant;
   config.noise = proprio::NoiseConfig::realistic();
+  if (state.range(0) == 1) {
+    config.contact.sole_modulus = proprio::PlantContact::kRubberModulus;
+    config.period_mean_sensors = true;
+  }
   proprio::ExternalForce push;
   push.link = "r_elbow_link";
   push.f = Eigen::Vector3d(0.0, 25.0, 0.0);
@@ -43,7 +49,7 @@ void BM_PlantRealTimeFactor(benchmark::State& state) {
   }
   state.counters["rtf"] = simulated / wall;
 }
-BENCHMARK(BM_PlantRealTimeFactor)->Unit(benchmark::kSecond)->Iterations(1);
+BENCHMARK(BM_PlantRealTimeFactor)->Arg(0)->Arg(1)->Unit(benchmark::kSecond)->Iterations(1);
 
 // A dynamic sweep's plant alone: one plant settled for 0.5 s, then 12 trials restarted from it
 // (Plant::restart), each 1 s of a push ramped in over 0.2 s from 0.3 s and held (20-35 N on an
