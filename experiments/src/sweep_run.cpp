@@ -724,7 +724,11 @@ class Worker {
     pc.rate = sw_.rate;
     pc.seed = trialSeed(sw_.seed, static_cast<std::uint64_t>(t.index)) ^ 0x5bd1e995ULL;
     pc.settle_time = sw_.settle;
-    if (sw_.soles) pc.contact.sole_modulus = soleModulus(*sw_.soles);
+    if (sw_.soles) {
+      // As a scenario's defaults: rubber soles come with period-mean sensors (docs/scenario.md).
+      pc.contact.sole_modulus = soleModulus(*sw_.soles);
+      pc.period_mean_sensors = *sw_.soles == ScenarioSimulation::Soles::kRubber;
+    }
     for (Eigen::Index i = 0; i < t.q.size(); ++i)
       if (t.q[i] != 0.0) pc.posture[w_.robot.joints[w_.robot.jointOfCoordinate(i)].name] = t.q[i];
     pc.joint_friction = w_.plant_friction;

@@ -78,8 +78,9 @@ struct Sweep {
   int window = 2;       ///< static: samples of the stationary window each estimator sees
   double rate = 200.0;  ///< Hz (observer; the plant in dynamic mode)
   double settle = 0.5, quiet = 0.3, ramp = 0.2, hold = 0.5;  ///< dynamic phases, s
-  /// Dynamic mode: the plant's soles (as the scenario key simulation.soles); none: PlantContact's
-  /// default.
+  /// Dynamic mode: the plant's soles (as the scenario key simulation.soles; rubber with period-mean
+  /// sensors, as a scenario's defaults); none: PlantConfig's default (the 1 mm sink, instantaneous
+  /// readings).
   std::optional<ScenarioSimulation::Soles> soles;
   std::vector<SweepEstimatorSpec> estimators;
 };
