@@ -236,12 +236,14 @@ struct Plant::Impl {
   std::vector<Eigen::Vector3d> ft_force_offset, ft_torque_offset;
   /// The period averages the sensors deliver (PlantConfig::period_mean_sensors): per force
   /// sensor the wrench in its frame S (force, torque about So), the PD torque by coordinate, the
-  /// IMU's specific force in its frame; over the control period that ends at the next sample.
+  /// IMU's specific force in its frame; over the control period that ends at the next sample
+  /// (accumulated in place by advance(), which runs after the sample that read them). step_start
+  /// and step_end: the instantaneous readings at an internal step's ends.
   struct SensorMeans {
     std::vector<Eigen::Matrix<double, 6, 1>> wrench_S;
     Eigen::VectorXd tau;
     Eigen::Vector3d a_I = Eigen::Vector3d::Zero();
-  } means, sums, step_start, step_end;
+  } means, step_start, step_end;
   Eigen::Vector3d gyro_bias = Eigen::Vector3d::Zero(), accel_bias = Eigen::Vector3d::Zero();
 
   std::vector<PdJoint> pd;  ///< by independent coordinate
@@ -939,7 +941,7 @@ void Plant::Impl::build() {
   integ->setAccuracy(c.accuracy);
   integ->setAllowInterpolation(false);
   integ->setMaximumStepSize(period);
-  // The period means integrate the readings over the internal steps (Plant::Impl::stepUntil).
+  // The period means integrate the readings over the internal steps (Plant::Impl::stepTo).
   integ->setReturnEveryInternalStep(c.period_mean_sensors);
   integ->initialize(state);
 }
@@ -1319,10 +1321,10 @@ void Plant::Impl::stepTo(double t) {
         // the steps are short where the state, and so the contact forces, change fast.
         readInstant(integ->getState(), &step_end);
         const double w = 0.5 * (integ->getTime() - t0) / period;
-        for (size_t k = 0; k < sums.wrench_S.size(); ++k)
-          sums.wrench_S[k] += w * (step_start.wrench_S[k] + step_end.wrench_S[k]);
-        sums.tau += w * (step_start.tau + step_end.tau);
-        sums.a_I += w * (step_start.a_I + step_end.a_I);
+        for (size_t k = 0; k < means.wrench_S.size(); ++k)
+          means.wrench_S[k] += w * (step_start.wrench_S[k] + step_end.wrench_S[k]);
+        means.tau += w * (step_start.tau + step_end.tau);
+        means.a_I += w * (step_start.a_I + step_end.a_I);
         std::swap(step_start, step_end);
       }
     } catch (const std::exception& e) {
@@ -1342,13 +1344,12 @@ void Plant::Impl::advance() {
   ++period_index;
   const double t_next = static_cast<double>(period_index) * period;
   if (config.period_mean_sensors) {
-    for (auto& w : sums.wrench_S) w.setZero();
-    sums.tau.setZero();
-    sums.a_I.setZero();
+    for (auto& w : means.wrench_S) w.setZero();
+    means.tau.setZero();
+    means.a_I.setZero();
     readInstant(integ->getState(), &step_start);
   }
   stepTo(t_next);
-  if (config.period_mean_sensors) means = sums;
   retried_step = false;
   if (stab.running) stabilize(integ->getState());
   // A restart (order 1, a new finite-difference Jacobian: 87 evaluations of the dynamics) only
@@ -1367,7 +1368,7 @@ void Plant::Impl::advance() {
 void Plant::Impl::placeAndSettle() {
   means.wrench_S.assign(feet.size(), Eigen::Matrix<double, 6, 1>::Zero());
   means.tau = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(pd.size()));
-  sums = step_start = step_end = means;
+  step_start = step_end = means;
   // The first sample's "period" is the initial instant.
   if (config.period_mean_sensors) readInstant(integ->getState(), &means);
   const long n = std::lround(config.settle_time / period);
@@ -1462,7 +1463,7 @@ void Plant::Impl::sampleInto(SensorFrame* sensors, TruthFrame* truth) {
   sb.system.realize(s, SimTK::Stage::Acceleration);
   const double t = static_cast<double>(sample) * period;
   const int n = robot.dof();
-  const bool oversampled = config.period_mean_sensors;
+  const bool period_means = config.period_mean_sensors;
   if (sensors) {
     if (sensors->q.size() != n || sensors->wrenches.size() != layout.force_sensors.size())
       sensors->resize(layout);
@@ -1488,7 +1489,7 @@ void Plant::Impl::sampleInto(SensorFrame* sensors, TruthFrame* truth) {
       } else {
         sensors->dq[i] = s.getU()[p.u] + gauss(noise.velocity_noise);
       }
-      const double tau_true = oversampled ? means.tau[i] : pdTorque(p, s);
+      const double tau_true = period_means ? means.tau[i] : pdTorque(p, s);
       double tau = torque_gain[i] * tau_true + torque_bias[i] + gauss(noise.torque_noise);
       const double effort = robot.joints[robot.jointOfCoordinate(i)].effort;
       if (std::isfinite(effort) && effort > 0) tau = std::clamp(tau, -effort, effort);
@@ -1497,7 +1498,7 @@ void Plant::Impl::sampleInto(SensorFrame* sensors, TruthFrame* truth) {
     have_q_read = true;
     for (size_t k = 0; k < feet.size(); ++k) {
       const Eigen::Matrix<double, 6, 1> w_S =
-          oversampled ? means.wrench_S[k] : sensorWrench(static_cast<int>(k), s);
+          period_means ? means.wrench_S[k] : sensorWrench(static_cast<int>(k), s);
       WrenchReading& w = sensors->wrenches[k];
       w.f_S = w_S.head<3>();
       w.tau_S = w_S.tail<3>();
@@ -1522,7 +1523,7 @@ void Plant::Impl::sampleInto(SensorFrame* sensors, TruthFrame* truth) {
     }
     sensors->imu.q_WI = q_WI.normalized();
     sensors->imu.w_WI_I = R_IW * toEigen(mb.getBodyAngularVelocity(s));
-    sensors->imu.a_I = oversampled ? means.a_I : specificForce(s);
+    sensors->imu.a_I = period_means ? means.a_I : specificForce(s);
     sensors->imu.w_WI_I += gyro_bias;
     sensors->imu.a_I += accel_bias;
     for (int i = 0; i < 3; ++i) sensors->imu.w_WI_I[i] += gauss(noise.gyro_noise);
