@@ -157,8 +157,10 @@ void expectRecovered(const Replay& r, double recovered_from, double accuracy, co
 
 TEST(ObserverFaults, SettlingTimeIsStated) {
   Observer acc(stream().robot, stream().layout, config());
-  // Critically damped second order at 15 Hz: 5.83 / omega = 61.9 ms, on the 5 ms grid 65 ms.
+  // Critically damped second order at 15 Hz: 5.83 / omega = 61.9 ms for the continuous filter;
+  // the discrete one at 200 Hz is within 2 % of the step from 60 ms on (docs/sensors.md).
   EXPECT_NEAR(acc.settlingTime(), 5.834 / (2 * M_PI * 15.0), 0.0051);
+  EXPECT_NEAR(acc.settlingTime(), 0.060, 1e-12);
   Observer mom(stream().robot, stream().layout, config(ObserverConfig::Residual::kMomentum));
   EXPECT_NEAR(mom.settlingTime(), std::log(50.0) / 50.0, 1e-12);
 }

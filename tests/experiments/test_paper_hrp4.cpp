@@ -49,8 +49,12 @@ TEST(PaperHrp4, ForceWithinThreeNewtonsAndLinksPerMethod) {
               << "): paper -> " << c["link_found"]["paper"].get<std::string>() << ", robust -> "
               << c["link_found"]["robust"].get<std::string>() << "\n";
     EXPECT_FALSE(c["link_found"]["paper"].get<std::string>().empty());
-    EXPECT_FALSE(c["link_found"]["robust"].get<std::string>().empty());
+    // Issue 11: under the realistic preset the robust isolation still finds every pushed link.
+    EXPECT_EQ(c["link_found"]["robust"].get<std::string>(), c["true_link"].get<std::string>())
+        << c["name"];
   }
+  ASSERT_EQ(m["variants"][1]["name"], "robust");
+  EXPECT_GT(m["variants"][1]["metrics"]["isolation_accuracy"].get<double>(), 0.95);
   // The paper's finding: with friction hiding the elbow torque, its isolation stops short of the
   // right elbow (HRP-4: "both elbow pushes were isolated to the shoulder").
   EXPECT_NE(m["contacts"][0]["link_found"]["paper"].get<std::string>(), "r_elbow_link");
