@@ -52,8 +52,9 @@ endif()
 # view.html's browser test saves its screenshots here.
 target_compile_definitions(proprio_test_experiments_view PRIVATE
   PROPRIO_VIEW_TEST_OUTPUT_DIR="${CMAKE_CURRENT_BINARY_DIR}/view")
-# Soak (issue 11): one hour of simulated pushes, about 4 min of one core. Labelled `soak`: the
-# default suite skips it with `ctest -LE soak`, CI runs it with `ctest -L soak`.
+# Soak (issue 11): one hour of simulated pushes, about 6 min of one core (342 s user on
+# 2026-12-18). Labelled `soak`: the default suite skips it with `ctest -LE soak`, CI runs it with
+# `ctest -L soak`.
 add_executable(proprio_soak_observer ${CMAKE_CURRENT_SOURCE_DIR}/soak/soak_observer.cpp)
 target_compile_options(proprio_soak_observer PRIVATE ${PROPRIO_WARNINGS})
 target_link_libraries(proprio_soak_observer PRIVATE proprio_test_support proprio_experiments

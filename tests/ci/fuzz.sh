@@ -9,7 +9,8 @@
 # Needs the main build (./build) for `proprio`. Env: PROPRIO_FUZZ_BUILD_DIR (build-fuzz),
 # PROPRIO_FUZZ_RUNS_<harness> (inputs per harness). Measured on the shared 2-core machine (load
 # ~15): urdf 238, scenario 142, sensor_log 105 inputs/s, so the defaults take about 4 min there
-# and well under that on an idle CI machine.
+# and well under that on an idle CI machine. 2026-12-18 at load 7-8: the build from scratch (no
+# ccache hits) 1230 s, the three runs together 44 s (20000 + 10000 + 8000 inputs, 0 crashes).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 BUILD=${PROPRIO_FUZZ_BUILD_DIR:-build-fuzz}
