@@ -1066,5 +1066,7 @@ const std::vector<int>& Observer::subtree(int body) const { return impl_->subtre
 bool Observer::calibrating() const { return impl_->tare_count < impl_->tare_samples; }
 const Eigen::VectorXd& Observer::jointTorques() const { return impl_->tau; }
 const Eigen::VectorXd& Observer::tareTorques() const { return impl_->tare_tau; }
+bool Observer::torqueSaturated(int coordinate) const { return impl_->saturated[coordinate] != 0; }
+bool Observer::wrenchSaturated() const { return impl_->ft_saturated; }
 
 }  // namespace proprio

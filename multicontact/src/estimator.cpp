@@ -28,6 +28,8 @@ const char* toString(MultiStatus status) {
       return "not_identifiable";
     case MultiStatus::kInputRejected:
       return "input_rejected";
+    case MultiStatus::kHeld:
+      return "held";
   }
   return "unknown";
 }
@@ -123,7 +125,11 @@ struct MultiContactEstimator::Impl {
   // Row weights (from the observer's thresholds), the joint thresholds of this sample (the
   // observer's grown by the gain error's share, MultiContactConfig::torque_gain_error) and the
   // observer's own.
-  Eigen::VectorXd weights, thresholds, base_thresholds;
+  Eigen::VectorXd weights, thresholds, base_thresholds, base_weights;
+  // The joint coordinates whose rows this sample leaves out (a saturated torque reading): weight
+  // 0, threshold infinite; back to their own on the next sample.
+  std::vector<int> untrusted;
+  int num_untrusted = 0;
   std::vector<Eigen::VectorXd> x_by_k;  // the unknowns for K contacts, size 5 K (no resizing)
   std::vector<SlotInfo> info;
   std::vector<Track> tracks, previous;
@@ -172,7 +178,8 @@ struct MultiContactEstimator::Impl {
 
   // Adds a slot on `body` (kinematics from the observer). Returns its index or -1 when full.
   int addSlot(int body, int id);
-  // The joint thresholds of this sample (MultiContactConfig::torque_gain_error).
+  // The joint thresholds and row weights of this sample (MultiContactConfig::torque_gain_error,
+  // the rows of saturated torque readings left out).
   void setSampleThresholds();
   void setBody(int k, int body);
   void removeSlot(int k);
@@ -273,6 +280,8 @@ MultiContactEstimator::Impl::Impl(const Observer& o, const MultiContactConfig& c
   weights.head<3>().setConstant(1.0 / (f_thr * cfg.base_moment_arm));
   weights.segment<3>(3).setConstant(1.0 / f_thr);
   for (int i = 0; i < dof; ++i) weights[6 + i] = 1.0 / std::max(thresholds[i], 1e-6);
+  base_weights = weights;
+  untrusted.resize(dof);
 
   prob.reserve(nv, max);
   prob.weights() = weights;
@@ -319,11 +328,24 @@ MultiContactEstimator::Impl::Impl(const Observer& o, const MultiContactConfig& c
 }
 
 void MultiContactEstimator::Impl::setSampleThresholds() {
-  if (cfg.torque_gain_error == 0.0) return;
-  const Eigen::VectorXd& tau = obs.jointTorques();
-  const Eigen::VectorXd& tau_tare = obs.tareTorques();
-  for (int i = 0; i < robot.dof(); ++i)
-    thresholds[i] = base_thresholds[i] + cfg.torque_gain_error * std::abs(tau[i] - tau_tare[i]);
+  for (int n = 0; n < num_untrusted; ++n) {
+    const int i = untrusted[n];
+    thresholds[i] = base_thresholds[i];
+    weights[6 + i] = prob.weights()[6 + i] = base_weights[6 + i];
+  }
+  num_untrusted = 0;
+  if (cfg.torque_gain_error != 0.0) {
+    const Eigen::VectorXd& tau = obs.jointTorques();
+    const Eigen::VectorXd& tau_tare = obs.tareTorques();
+    for (int i = 0; i < robot.dof(); ++i)
+      thresholds[i] = base_thresholds[i] + cfg.torque_gain_error * std::abs(tau[i] - tau_tare[i]);
+  }
+  for (int i = 0; i < robot.dof(); ++i) {
+    if (!obs.torqueSaturated(i)) continue;
+    untrusted[num_untrusted++] = i;
+    thresholds[i] = std::numeric_limits<double>::infinity();
+    weights[6 + i] = prob.weights()[6 + i] = 0.0;
+  }
 }
 
 void MultiContactEstimator::Impl::setBody(int k, int body) {
@@ -606,6 +628,7 @@ double MultiContactEstimator::Impl::leftover() {
     return weights.cwiseProduct(target).norm();
   }
   target = r.head(nv).cwiseQuotient(weights);
+  for (int n = 0; n < num_untrusted; ++n) target[6 + untrusted[n]] = 0.0;  // 0 / 0: not used
   return r.head(nv).norm();
 }
 
@@ -912,6 +935,16 @@ const MultiEstimate& MultiContactEstimator::update(const Estimate& single) {
   const auto start = Clock::now();
   Impl& m = *impl_;
   MultiEstimate& out = m.out;
+  out.faults = single.faults;
+  // A sample the observer dropped: its estimate is the previous one, and so is this one.
+  constexpr std::uint32_t kDropped =
+      faultBit(InputFault::kRepeatedTime) | faultBit(InputFault::kBackwardTime);
+  if ((single.faults & kDropped) && !single.restarted) {
+    out.t = single.t;
+    out.status = MultiStatus::kHeld;
+    out.update_seconds = std::chrono::duration<double>(Clock::now() - start).count();
+    return out;
+  }
   out.t = single.t;
   out.detected = false;
   out.count = 0;
@@ -937,6 +970,18 @@ const MultiEstimate& MultiContactEstimator::update(const Estimate& single) {
   };
   if (single.residual.size() != m.nv || !single.residual.allFinite())
     return finish(MultiStatus::kInputRejected);
+  if (m.obs.wrenchSaturated()) {
+    // Every row carries the saturated wrench: nothing to report, the tracks wait for the next
+    // sample (which starts from them as from this one's).
+    std::copy(m.previous.begin(), m.previous.begin() + m.num_previous, m.tracks.begin());
+    m.num_tracks = m.num_previous;
+    std::copy(m.weak_previous.begin(), m.weak_previous.begin() + m.num_weak_previous,
+              m.weak.begin());
+    m.num_weak = m.num_weak_previous;
+    out.status = MultiStatus::kInputRejected;
+    out.update_seconds = std::chrono::duration<double>(Clock::now() - start).count();
+    return out;
+  }
   if (m.obs.calibrating()) return finish(MultiStatus::kNoContact);
   m.setSampleThresholds();
   m.branch.setResidual(single.residual, m.thresholds);

@@ -206,10 +206,10 @@ class Observer {
   /// kAcceleration, 1 / momentum_gain for kMomentum).
   double delay() const;
   /// Settling time of the residual's filter, s: the time its step response takes to stay within
-  /// 2 % of the step (the differentiator's low-pass for kAcceleration, 5.8 / omega = 62 ms at
-  /// 15 Hz, critically damped; ln(50) / momentum_gain = 78 ms at 50 1/s for kMomentum). After a
-  /// restart (Estimate::restarted) or a bridged gap, estimates are back to their accuracy within
-  /// it.
+  /// 2 % of the step (for kAcceleration the differentiator's low-pass, measured on the discrete
+  /// filter: 60 ms at 15 Hz critically damped and 200 Hz, 5.8 / omega = 62 ms continuous;
+  /// ln(50) / momentum_gain = 78 ms at 50 1/s for kMomentum). After a restart
+  /// (Estimate::restarted) or a bridged gap, estimates are back to their accuracy within it.
   double settlingTime() const;
   /// The estimated base pose of the last sample (odometry + IMU), for diagnostics.
   Eigen::Isometry3d basePose() const;
@@ -239,6 +239,12 @@ class Observer {
   /// The tare takes a torque reading's gain error g_j at the standstill torque into the offset:
   /// what is left of it in the residual is g_j (jointTorques() - tareTorques()).
   const Eigen::VectorXd& tareTorques() const;
+  /// Saturation of the last sample processed (ObserverConfig's input checks, InputFault::
+  /// kSaturated): whether the motor torque reading of independent coordinate `coordinate` was at
+  /// its effort limit (its row was left out of isolation), and whether a force/torque reading was
+  /// at its range (the sample was not isolated). For estimators that share the residual. O(1).
+  bool torqueSaturated(int coordinate) const;
+  bool wrenchSaturated() const;
 
  private:
   struct Impl;

@@ -14,6 +14,7 @@
 /// (tested as the observer is).
 
 #include <Eigen/Core>
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
@@ -83,7 +84,13 @@ enum class MultiStatus {
   kSolved,           ///< the solver converged
   kFallback,         ///< the solver failed (not converged, time budget, NaN): the linear guess
   kNotIdentifiable,  ///< solved, but at least one contact is not identifiable
-  kInputRejected,    ///< the observer's estimate of this sample is not a valid residual
+  /// The observer's estimate of this sample is not a valid residual, or a force/torque reading of
+  /// it is at its range (Observer::wrenchSaturated(): every row carries the saturated wrench):
+  /// nothing is reported, the tracked contacts wait for the next sample.
+  kInputRejected,
+  /// The observer dropped the sample (a repeated or backwards time stamp, Estimate::faults): the
+  /// previous sample's contacts are held and nothing else changes.
+  kHeld,
 };
 const char* toString(MultiStatus status);
 
@@ -101,6 +108,11 @@ struct MultiEstimate {
   int iterations = 0;
   double solve_seconds = 0.0;
   double update_seconds = 0.0;
+  /// The stream's faults at this sample: the Estimate::faults of the observer's estimate it was
+  /// given (docs/sensors.md). A motor torque reading at its effort limit
+  /// (Observer::torqueSaturated()) leaves its joint's row out of the branch analysis and of the
+  /// distribution problem (weight 0) for that sample.
+  std::uint32_t faults = 0;
 };
 
 class MultiContactEstimator {
@@ -117,6 +129,9 @@ class MultiContactEstimator {
 
   /// Processes the sample the observer has just processed (call right after
   /// observer.update(frame), with its result). No heap allocation outside the solver library.
+  /// Stream faults (Estimate::faults): a dropped sample is MultiStatus::kHeld, a saturated
+  /// force/torque reading kInputRejected, a saturated torque reading's row is not used; a held
+  /// non-finite channel, a gap or a restart are processed as the observer's residual gives them.
   const MultiEstimate& update(const Estimate& single);
 
   /// Forgets the tracked contacts (ids restart).
