@@ -10,6 +10,7 @@
 #include <tuple>
 #include <vector>
 
+#include "proprio/core/observer.h"
 #include "proprio/core/plant.h"
 #include "proprio/core/urdf_loader.h"
 #include "support/test_support.h"
@@ -191,6 +192,50 @@ TEST(PlantSensors, PeriodMeanReadingsAreThePeriodMean) {
               lag, rate * T / 2);
   EXPECT_LT(rest, 0.01);
   EXPECT_NEAR(lag, rate * T / 2, 0.1 * rate * T / 2);
+}
+
+// Motor torque readings cannot exceed the drive's range: the plant clips them at the URDF effort
+// (the joint itself gets the full torque), and the observer flags those samples as saturated.
+TEST(PlantSensors, TorqueReadingsClipAtTheEffortLimit) {
+  RobotModel robot = ownRobot();
+  const int j = robot.jointIndex("r_shoulder_pitch");
+  robot.joints[j].effort = 2.0;  // N m, below what the push below asks of the shoulder
+  PlantConfig pc;
+  pc.settle_time = 0.5;
+  pc.noise = NoiseConfig::none();
+  ExternalForce push;
+  push.link = "r_elbow_link";
+  push.f = Eigen::Vector3d(-30, 0, 0);
+  push.start = 0.2;
+  push.ramp = 0.2;
+  pc.contacts = {push};
+  Plant plant(robot, pc);
+  std::vector<SensorFrame> frames;
+  plant.run(1.0, &frames, nullptr);
+  int i = 0;
+  while (plant.layout().joints[i] != "r_shoulder_pitch") ++i;
+  ObserverConfig oc;
+  oc.rate = 1.0 / plant.period();
+  Observer obs(robot, plant.layout(), oc);
+  int at_limit = 0, above = 0, flagged = 0, flagged_at_limit = 0;
+  for (const SensorFrame& f : frames) {
+    const double tau = std::abs(f.tau[i]);
+    at_limit += tau == 2.0;
+    above += tau > 2.0;
+    const Estimate& e = obs.update(f);
+    if (e.faults & faultBit(InputFault::kSaturated)) {
+      ++flagged;
+      flagged_at_limit +=
+          tau == 2.0 && e.fault == InputFault::kSaturated &&
+          sensorChannelName(plant.layout(), e.fault_channel) == "tau_r_shoulder_pitch";
+    }
+  }
+  std::printf("r_shoulder_pitch at its 2 N m limit on %d of %zu samples\n", at_limit,
+              frames.size());
+  EXPECT_EQ(above, 0);
+  EXPECT_GT(at_limit, 50);
+  EXPECT_EQ(flagged, at_limit);
+  EXPECT_EQ(flagged_at_limit, at_limit);
 }
 
 }  // namespace
