@@ -166,9 +166,9 @@ TEST(ObserverFaults, SettlingTimeIsStated) {
 }
 
 // A NaN or infinite channel: held at its last valid value, flagged with its channel.
-TEST(ObserverFaults, NonFiniteChannelIsHeldAndFlagged) {
+void nonFiniteChannelIsHeldAndFlagged(ObserverConfig::Residual residual) {
   const Stream& s = stream();
-  const ObserverConfig c = config();
+  const ObserverConfig c = config(residual);
   const double accuracy = cleanAccuracy(c);
   const int nj = static_cast<int>(s.layout.joints.size());
   int elbow = 0;
@@ -215,7 +215,17 @@ TEST(ObserverFaults, NonFiniteChannelIsHeldAndFlagged) {
   // A held channel is the previous sample's value, so the estimates never leave their accuracy:
   // checked from the first fault on.
   const Replay clean = replay(s.frames, identity(s.frames.size()), c);
-  expectRecovered(r, s.frames[kFault].t, accuracy, "non-finite channels (held)", &clean, 0.5);
+  expectRecovered(r, s.frames[kFault].t, accuracy,
+                  residual == ObserverConfig::Residual::kMomentum
+                      ? "momentum, non-finite channels (held)"
+                      : "acceleration, non-finite channels (held)",
+                  &clean, 0.5);
+}
+
+TEST(ObserverFaults, NonFiniteChannelIsHeldAndFlagged) {
+  for (auto residual :
+       {ObserverConfig::Residual::kAcceleration, ObserverConfig::Residual::kMomentum})
+    nonFiniteChannelIsHeldAndFlagged(residual);
 }
 
 // A first sample with a bad channel has nothing to hold: rejected, the next sample is the first.
