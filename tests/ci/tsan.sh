@@ -9,7 +9,8 @@
 # libraries they link are built (not the rest of the suite, not the benchmarks). No suppressions.
 #
 # Env: PROPRIO_TSAN_BUILD_DIR (build-tsan).
-# Measured: see the figures below (filled in from /usr/bin/time -v on the shared 2-core machine).
+# Measured (/usr/bin/time -v, shared 2-core machine at load about 2, 2026-12-18): build from
+# scratch 355 s, tests 56 s (ObserverThreads 10 s, the two sweeps 30 s and 15 s), no report.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 BUILD=${PROPRIO_TSAN_BUILD_DIR:-build-tsan}
