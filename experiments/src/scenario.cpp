@@ -219,9 +219,7 @@ class Parser {
     if (root["sensors"]) parseSensors(root["sensors"]);
     if (root["contacts"]) parseContacts(root["contacts"]);
     if (root["observer"]) sc_->observer = parseObserver(root["observer"], "observer", false);
-    // The momentum residual's model at the period's midpoint follows the sensors
-    // (docs/scenario.md): it is the discrete identity of period-mean readings.
-    if (!sc_->observer.midpoint) sc_->observer.midpoint = sc_->sensors.period_means;
+    sc_->observer.midpoint = modelAtMidpoint(sc_->sensors.period_means, sc_->observer.midpoint);
     if (root["observer_variants"]) {
       parseVariants(root["observer_variants"]);
     } else {
@@ -926,6 +924,10 @@ mc::MultiContactConfig toMultiContactConfig(const Scenario& sc) {
   if (auto it = m.solver_options.find(m.solver); it != m.solver_options.end())
     c.solver.extra = it->second;
   return c;
+}
+
+bool modelAtMidpoint(bool period_mean_sensors, const std::optional<bool>& midpoint) {
+  return midpoint.value_or(period_mean_sensors);
 }
 
 ObserverConfig toObserverConfig(const ScenarioObserver& o, double rate) {

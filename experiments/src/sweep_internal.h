@@ -17,11 +17,6 @@
 
 namespace proprio::detail {
 
-/// The observer configuration of a sweep estimator: its observer keys, with the stance check off
-/// when the robot is held (static mode).
-ObserverConfig sweepObserverConfig(const SweepEstimatorSpec& spec,
-                                   const SweepEstimatorContext& ctx);
-
 /// The columns of results.csv (docs/sweep.md).
 extern const char* const kSweepResultsHeader;
 extern const char* const kSweepTimingHeader;

@@ -18,7 +18,7 @@ class MultiEstimator : public SweepEstimator {
  public:
   MultiEstimator(const SweepEstimatorSpec& spec, const SweepEstimatorContext& ctx,
                  const mc::MultiContactConfig& config)
-      : observer_(*ctx.model, *ctx.layout, detail::sweepObserverConfig(spec, ctx)),
+      : observer_(*ctx.model, *ctx.layout, sweepObserverConfig(spec, ctx)),
         estimator_(observer_, config, solvers::makeSolver(spec.solver)) {}
 
   void reset() override {

@@ -29,11 +29,24 @@
 
 namespace proprio {
 
-ObserverConfig detail::sweepObserverConfig(const SweepEstimatorSpec& spec,
-                                           const SweepEstimatorContext& ctx) {
+ObserverConfig sweepObserverConfig(const SweepEstimatorSpec& spec,
+                                   const SweepEstimatorContext& ctx) {
   ObserverConfig c = toObserverConfig(spec.observer, ctx.rate);
   if (ctx.held) c.stance_check = false;
+  c.model_at_midpoint = modelAtMidpoint(ctx.period_mean_sensors, spec.observer.midpoint);
   return c;
+}
+
+PlantConfig sweepPlantConfig(const Sweep& sw) {
+  PlantConfig pc;
+  pc.rate = sw.rate;
+  pc.settle_time = sw.settle;
+  if (sw.soles) {
+    // As a scenario's defaults: rubber soles come with period-mean sensors (docs/scenario.md).
+    pc.contact.sole_modulus = soleModulus(*sw.soles);
+    pc.period_mean_sensors = *sw.soles == ScenarioSimulation::Soles::kRubber;
+  }
+  return pc;
 }
 
 namespace {
@@ -81,7 +94,7 @@ std::map<std::string, SweepEstimatorFactory>& registry();
 class SingleEstimator : public SweepEstimator {
  public:
   SingleEstimator(const SweepEstimatorSpec& spec, const SweepEstimatorContext& ctx)
-      : observer_(*ctx.model, *ctx.layout, detail::sweepObserverConfig(spec, ctx)) {}
+      : observer_(*ctx.model, *ctx.layout, sweepObserverConfig(spec, ctx)) {}
   void reset() override { observer_.reset(); }
   void update(const SensorFrame& frame, SweepOutput* out) override {
     const Estimate& e = observer_.update(frame);
@@ -396,6 +409,7 @@ class Worker {
     ctx.held = sw_.mode == Sweep::Mode::kStatic;
     // The plant simulates the motor torques' gain error; the static frames carry none.
     ctx.torque_gain_error = ctx.held ? 0.0 : w_.noise.torque_gain_error;
+    ctx.period_mean_sensors = !ctx.held && sweepPlantConfig(sw_).period_mean_sensors;
     for (const auto& spec : specs) estimators_.push_back(makeSweepEstimator(spec, ctx));
     outputs_.resize(specs.size());
     for (auto& o : outputs_) o.contacts.reserve(16);
@@ -720,15 +734,8 @@ class Worker {
 
   void runDynamic(Trial* trial, std::vector<Tally>* tallies) {
     const Trial& t = *trial;
-    PlantConfig pc;
-    pc.rate = sw_.rate;
+    PlantConfig pc = sweepPlantConfig(sw_);
     pc.seed = trialSeed(sw_.seed, static_cast<std::uint64_t>(t.index)) ^ 0x5bd1e995ULL;
-    pc.settle_time = sw_.settle;
-    if (sw_.soles) {
-      // As a scenario's defaults: rubber soles come with period-mean sensors (docs/scenario.md).
-      pc.contact.sole_modulus = soleModulus(*sw_.soles);
-      pc.period_mean_sensors = *sw_.soles == ScenarioSimulation::Soles::kRubber;
-    }
     for (Eigen::Index i = 0; i < t.q.size(); ++i)
       if (t.q[i] != 0.0) pc.posture[w_.robot.joints[w_.robot.jointOfCoordinate(i)].name] = t.q[i];
     pc.joint_friction = w_.plant_friction;

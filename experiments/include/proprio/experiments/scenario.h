@@ -98,7 +98,8 @@ struct ScenarioObserver {
   std::optional<double> threshold_ratio;  ///< of m g (`threshold: 1.5%`)
   std::optional<std::string> residual;    ///< acceleration | momentum
   /// The momentum residual's model at the period's midpoint (ObserverConfig::model_at_midpoint);
-  /// a scenario's parser sets it to sensors.period_means when `observer:` does not name it.
+  /// a scenario's parser sets it to sensors.period_means when `observer:` does not name it
+  /// (modelAtMidpoint).
   std::optional<bool> midpoint;
   std::optional<std::string> isolation;   ///< paper | robust
   std::optional<std::string> rows;        ///< chain | all
@@ -205,6 +206,13 @@ PlantConfig toPlantConfig(const Scenario& scenario, const RobotModel& robot);
 
 /// The observer configuration of one variant at the given sample rate (Hz).
 ObserverConfig toObserverConfig(const ScenarioObserver& observer, double rate);
+
+/// Whether the momentum residual takes its model at the period's midpoint
+/// (ObserverConfig::model_at_midpoint, ScenarioObserver::midpoint): an explicit `midpoint` wins,
+/// else it follows the sensors, on for period-mean readings (the discrete identity of a period's
+/// mean, docs/scenario.md). The one rule of a scenario's `observer:` (its `sensors.period_means`)
+/// and of a sweep's estimators (their plant's sensors, sweepObserverConfig).
+bool modelAtMidpoint(bool period_mean_sensors, const std::optional<bool>& midpoint);
 
 /// The multi-contact estimator's configuration. Without `multicontact.direction` the first
 /// variant's observer `selection` decides (push -> push, pull -> pull (the observer's default),

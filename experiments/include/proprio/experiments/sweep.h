@@ -92,6 +92,13 @@ Sweep parseSweepString(const std::string& yaml, const std::string& file,
 /// Reads and parses a sweep file. @throws SweepError as parseSweepString or when unreadable.
 Sweep parseSweepFile(const std::string& path);
 
+/// What every plant of a dynamic sweep shares: the rate, the settling and the soles of
+/// `dynamic:`, `soles` as a scenario's simulation.soles with its sensors (rubber:
+/// PlantContact::kRubberModulus and period-mean sensors; sink: the 1 mm sink, instantaneous
+/// readings); without `soles` PlantConfig's own (the 1 mm sink, instantaneous readings). Each
+/// trial adds its seed, posture, contacts, joint friction, noise and sensor frames.
+PlantConfig sweepPlantConfig(const Sweep& sweep);
+
 /// The seed of trial k: a mix of the sweep's seed and k only (splitmix64).
 std::uint64_t trialSeed(std::uint64_t sweep_seed, std::uint64_t trial);
 
@@ -127,7 +134,18 @@ struct SweepEstimatorContext {
   /// (dynamic mode: the plant's, from `sensors.noise`, 0.05 for the realistic preset; static
   /// frames carry none: 0). The multi estimator's torque_gain_error defaults to twice it.
   double torque_gain_error = 0.0;
+  /// The trials' sensors report their period's mean (PlantConfig::period_mean_sensors: dynamic
+  /// mode on rubber soles, sweepPlantConfig; static frames: false). The momentum residual's model
+  /// at the midpoint follows it, as in a scenario (modelAtMidpoint, sweepObserverConfig).
+  bool period_mean_sensors = false;
 };
+
+/// The observer configuration of a sweep estimator (the single observer, or multi's residual):
+/// its `observer:` keys, the stance check off when the robot is held (static mode), and without
+/// `midpoint` the momentum residual's model at the period's midpoint for period-mean sensors
+/// (context.period_mean_sensors, modelAtMidpoint).
+ObserverConfig sweepObserverConfig(const SweepEstimatorSpec& spec,
+                                   const SweepEstimatorContext& context);
 
 /// The multi estimator's configuration from its `multicontact:` keys (docs/sweep.md): the time
 /// budget off unless given, and without `torque_gain_error` twice context.torque_gain_error, as a
