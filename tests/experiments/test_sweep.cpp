@@ -10,9 +10,12 @@
 #include <cstdlib>
 #include <filesystem>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "proprio/experiments/csv.h"
 #include "proprio/experiments/sweep.h"
@@ -485,6 +488,104 @@ TEST(Sweep, MultiTorqueGainErrorDefaultFollowsTheSweepsNoise) {
       probe("dynamic", "sensors: {noise: {preset: realistic, torque_gain_error: 0.02}}\n", ""),
       0.04);
   EXPECT_EQ(probe("static", realistic, ""), 0.0);
+}
+
+// dynamic.soles sets the plant's feet as a scenario's simulation.soles, with its sensors: rubber
+// with period-mean readings, sink with instantaneous ones; without the key PlantConfig's own (the
+// 1 mm sink, instantaneous readings: the README tables' figures).
+TEST(Sweep, DynamicSolesMapToThePlantsSolesAndSensors) {
+  const auto plant = [](const std::string& dynamic) {
+    return sweepPlantConfig(
+        parseSweepString(sweepText("trials: 3\nmode: dynamic\ndynamic: " + dynamic +
+                                   "\nestimators: [{type: single}]\n"),
+                         "ok.yaml", "/tmp"));
+  };
+  const PlantConfig rubber = plant("{rate: 250, settle: 0.4, soles: rubber}");
+  EXPECT_EQ(rubber.contact.sole_modulus, PlantContact::kRubberModulus);
+  EXPECT_TRUE(rubber.period_mean_sensors);
+  EXPECT_EQ(rubber.rate, 250.0);
+  EXPECT_EQ(rubber.settle_time, 0.4);
+  const PlantConfig sink = plant("{soles: sink}");
+  EXPECT_EQ(sink.contact.sole_modulus, 0.0);
+  EXPECT_FALSE(sink.period_mean_sensors);
+  const PlantConfig none = plant("{hold: 0.4}");
+  EXPECT_EQ(none.contact.sole_modulus, 0.0);
+  EXPECT_EQ(none.contact.sole_modulus, PlantConfig().contact.sole_modulus);
+  EXPECT_FALSE(none.period_mean_sensors);
+  EXPECT_EQ(none.period_mean_sensors, PlantConfig().period_mean_sensors);
+  EXPECT_EQ(none.settle_time, 0.5);
+}
+
+// The momentum residual's model at the period's midpoint follows the plant's sensors, as in a
+// scenario (modelAtMidpoint): on for period-mean readings unless the estimator's `midpoint` says
+// otherwise.
+TEST(Sweep, ModelAtMidpointFollowsThePlantsSensors) {
+  SweepEstimatorSpec spec;
+  spec.type = "single";
+  spec.observer.residual = "momentum";
+  SweepEstimatorContext ctx;
+  EXPECT_FALSE(sweepObserverConfig(spec, ctx).model_at_midpoint);
+  ctx.period_mean_sensors = true;
+  EXPECT_TRUE(sweepObserverConfig(spec, ctx).model_at_midpoint);
+  spec.observer.midpoint = false;
+  EXPECT_FALSE(sweepObserverConfig(spec, ctx).model_at_midpoint);
+  ctx.period_mean_sensors = false;
+  spec.observer.midpoint = true;
+  EXPECT_TRUE(sweepObserverConfig(spec, ctx).model_at_midpoint);
+  // The same rule as a scenario's observer.
+  for (bool period_means : {false, true})
+    for (std::optional<bool> given :
+         {std::optional<bool>(), std::optional<bool>(false), std::optional<bool>(true)})
+      EXPECT_EQ(modelAtMidpoint(period_means, given), given ? *given : period_means);
+  const std::string bad = refusal(sweepText(
+      "trials: 3\nestimators:\n  - {type: single, observer: {residual: momentum, midpiont: "
+      "false}}\n"));
+  EXPECT_NE(bad.find("bad.yaml:5: estimators[0].observer.midpiont: unknown key"), std::string::npos)
+      << bad;
+  EXPECT_NE(bad.find("did you mean 'midpoint'"), std::string::npos) << bad;
+}
+
+// What a sweep's estimators get: a probe estimator records the observer configuration it would
+// run. Rubber soles: the midpoint on for a momentum estimator, off where its spec says
+// `midpoint: false`; the sink, no soles key and static frames: off.
+std::map<std::string, bool> g_probed_midpoint;
+TEST(Sweep, RubberSweepsMomentumEstimatorsTakeTheModelAtTheMidpoint) {
+  registerSweepEstimator(
+      "midprobe", [](const SweepEstimatorSpec& spec, const SweepEstimatorContext& ctx) {
+        g_probed_midpoint[spec.name] = sweepObserverConfig(spec, ctx).model_at_midpoint;
+        return std::unique_ptr<SweepEstimator>(new GainProbe);
+      });
+  const std::string dir = test::makeTempDir("sweep-midpoint");
+  const auto probe = [&](const std::string& mode, const std::string& soles) {
+    g_probed_midpoint.clear();
+    const std::string path = writeSweep(
+        dir, sweepText("trials: 1\nmode: " + mode +
+                       "\ncontacts: {links: [\"*elbow_link\"]}\n"
+                       "dynamic: {settle: 0.05, quiet: 0.02, ramp: 0.02, hold: 0.02" +
+                       soles +
+                       "}\n"
+                       "estimators:\n"
+                       "  - {name: momentum, type: midprobe, observer: {residual: momentum}}\n"
+                       "  - {name: off, type: midprobe, observer: {residual: momentum, "
+                       "midpoint: false}}\n"
+                       "  - {name: on, type: midprobe, observer: {residual: momentum, "
+                       "midpoint: true}}\n"));
+    const SweepResult r = run(path, dir + "/out");
+    EXPECT_TRUE(r.complete);
+    EXPECT_EQ(g_probed_midpoint.size(), 3u);
+    return g_probed_midpoint;
+  };
+  const std::map<std::string, bool> rubber = probe("dynamic", ", soles: rubber");
+  EXPECT_TRUE(rubber.at("momentum"));
+  EXPECT_FALSE(rubber.at("off"));
+  EXPECT_TRUE(rubber.at("on"));
+  for (const auto& [mode, soles] : std::vector<std::pair<std::string, std::string>>{
+           {"dynamic", ", soles: sink"}, {"dynamic", ""}, {"static", ", soles: rubber"}}) {
+    const std::map<std::string, bool> m = probe(mode, soles);
+    EXPECT_FALSE(m.at("momentum")) << mode << soles;
+    EXPECT_FALSE(m.at("off")) << mode << soles;
+    EXPECT_TRUE(m.at("on")) << mode << soles;
+  }
 }
 
 std::string dynamicElbowSweep(const std::string& force, const std::string& soles = "") {
