@@ -1604,14 +1604,8 @@ RobotState Plant::trueState() const {
 const std::vector<PlantGains::Gain>& Plant::gains() const { return impl_->gains; }
 const PlantRestarts& Plant::restarts() const { return impl_->stats; }
 PlantIntegratorStats Plant::integratorStats() const {
-  const PlantIntegratorStats now = impl_->integratorTotals(), &a = impl_->integ_at_start;
-  PlantIntegratorStats d;
-  d.steps = now.steps - a.steps;
-  d.attempts = now.attempts - a.attempts;
-  d.error_failures = now.error_failures - a.error_failures;
-  d.convergence_failures = now.convergence_failures - a.convergence_failures;
-  d.realizations = now.realizations - a.realizations;
-  d.iterations = now.iterations - a.iterations;
+  PlantIntegratorStats d = impl_->integratorTotals();
+  d -= impl_->integ_at_start;
   return d;
 }
 const Eigen::VectorXd& Plant::postureQ() const { return impl_->q_des; }

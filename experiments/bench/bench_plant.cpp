@@ -108,13 +108,7 @@ void BM_PlantTrials(benchmark::State& state) {
         r2 = r1;
         r1 = r;
       }
-      const proprio::PlantIntegratorStats x = plant.integratorStats();
-      sum.steps += x.steps;
-      sum.attempts += x.attempts;
-      sum.error_failures += x.error_failures;
-      sum.convergence_failures += x.convergence_failures;
-      sum.realizations += x.realizations;
-      sum.iterations += x.iterations;
+      sum += plant.integratorStats();
       restarts = plant.restarts();
       simulated += kRun;
     }

@@ -313,6 +313,27 @@ TEST(Plant, RestartGivesTheSameSamplesAsANewPlant) {
   EXPECT_EQ(reused.config().contacts.size(), 1u);
 }
 
+// The integrator's work sums and subtracts field by field (several runs of a benchmark; a run's
+// stretch from its start, Plant::integratorStats).
+TEST(PlantIntegratorStats, SumsAndSubtractsFieldByField) {
+  PlantIntegratorStats a{1, 2, 3, 4, 5, 6};
+  const PlantIntegratorStats b{10, 20, 30, 40, 50, 60};
+  a += b;
+  EXPECT_EQ(a.steps, 11);
+  EXPECT_EQ(a.attempts, 22);
+  EXPECT_EQ(a.error_failures, 33);
+  EXPECT_EQ(a.convergence_failures, 44);
+  EXPECT_EQ(a.realizations, 55);
+  EXPECT_EQ(a.iterations, 66);
+  (a -= b) -= b;
+  EXPECT_EQ(a.steps, -9);
+  EXPECT_EQ(a.attempts, -18);
+  EXPECT_EQ(a.error_failures, -27);
+  EXPECT_EQ(a.convergence_failures, -36);
+  EXPECT_EQ(a.realizations, -45);
+  EXPECT_EQ(a.iterations, -54);
+}
+
 TEST(Plant, LogWrittenAndReadBackGivesTheSameSamples) {
   PlantConfig config;
   config.noise = NoiseConfig::realistic();

@@ -322,6 +322,26 @@ struct PlantIntegratorStats {
   long convergence_failures = 0;  ///< steps whose Newton iteration failed to converge
   long realizations = 0;          ///< evaluations of the dynamics (Newton, Jacobians, projections)
   long iterations = 0;            ///< Newton iterations
+
+  /// Field by field: the work of several runs (`+=`), of a stretch of one (`-=` its start).
+  PlantIntegratorStats& operator+=(const PlantIntegratorStats& o) {
+    steps += o.steps;
+    attempts += o.attempts;
+    error_failures += o.error_failures;
+    convergence_failures += o.convergence_failures;
+    realizations += o.realizations;
+    iterations += o.iterations;
+    return *this;
+  }
+  PlantIntegratorStats& operator-=(const PlantIntegratorStats& o) {
+    steps -= o.steps;
+    attempts -= o.attempts;
+    error_failures -= o.error_failures;
+    convergence_failures -= o.convergence_failures;
+    realizations -= o.realizations;
+    iterations -= o.iterations;
+    return *this;
+  }
 };
 
 struct PlantConfig {
