@@ -2,53 +2,23 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <map>
 #include <set>
+
+#include "format.h"
 
 namespace proprio {
 
 namespace {
 
-std::string fmt(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof(buf), "%.1f", v);
-  return buf;
-}
-
-std::string label(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof(buf), "%g", v);
-  return buf;
-}
-
-std::string escape(const std::string& s) {
-  std::string out;
-  for (char c : s) {
-    if (c == '<') {
-      out += "&lt;";
-    } else if (c == '>') {
-      out += "&gt;";
-    } else if (c == '&') {
-      out += "&amp;";
-    } else {
-      out += c;
-    }
-  }
-  return out;
-}
+using detail::svgEscape;
+using detail::svgLabel;
+using detail::svgNumber;
 
 std::vector<double> niceTicks(double lo, double hi, int target) {
   const double span = hi - lo;
   if (!(span > 0)) return {lo};
-  const double raw = span / target;
-  const double mag = std::pow(10.0, std::floor(std::log10(raw)));
-  double step = mag;
-  for (double m : {1.0, 2.0, 5.0, 10.0})
-    if (m * mag >= raw) {
-      step = m * mag;
-      break;
-    }
+  const double step = detail::tickStep(span / target);
   std::vector<double> ticks;
   for (double v = std::ceil(lo / step) * step; v <= hi + 1e-9 * span; v += step)
     ticks.push_back(std::abs(v) < 1e-12 * step ? 0.0 : v);
@@ -64,26 +34,27 @@ struct Panel {
 };
 
 void axes(std::string* svg, const Panel& p, const std::string& ylabel, bool xlabels) {
-  *svg += "<rect x='" + fmt(p.x0) + "' y='" + fmt(p.y0) + "' width='" + fmt(p.w) + "' height='" +
-          fmt(p.h) + "' fill='none' stroke='#444'/>\n";
+  *svg += "<rect x='" + svgNumber(p.x0) + "' y='" + svgNumber(p.y0) + "' width='" + svgNumber(p.w) +
+          "' height='" + svgNumber(p.h) + "' fill='none' stroke='#444'/>\n";
   for (double v : niceTicks(p.v0, p.v1, 5)) {
     const double y = p.Y(v);
-    *svg += "<line x1='" + fmt(p.x0) + "' y1='" + fmt(y) + "' x2='" + fmt(p.x0 + p.w) + "' y2='" +
-            fmt(y) + "' stroke='#ddd'/><text x='" + fmt(p.x0 - 6) + "' y='" + fmt(y + 4) +
-            "' text-anchor='end'>" + label(v) + "</text>\n";
+    *svg += "<line x1='" + svgNumber(p.x0) + "' y1='" + svgNumber(y) + "' x2='" +
+            svgNumber(p.x0 + p.w) + "' y2='" + svgNumber(y) + "' stroke='#ddd'/><text x='" +
+            svgNumber(p.x0 - 6) + "' y='" + svgNumber(y + 4) + "' text-anchor='end'>" +
+            svgLabel(v) + "</text>\n";
   }
   for (double t : niceTicks(p.t0, p.t1, 10)) {
     const double x = p.X(t);
-    *svg += "<line x1='" + fmt(x) + "' y1='" + fmt(p.y0) + "' x2='" + fmt(x) + "' y2='" +
-            fmt(p.y0 + p.h) + "' stroke='#eee'/>";
+    *svg += "<line x1='" + svgNumber(x) + "' y1='" + svgNumber(p.y0) + "' x2='" + svgNumber(x) +
+            "' y2='" + svgNumber(p.y0 + p.h) + "' stroke='#eee'/>";
     if (xlabels)
-      *svg += "<text x='" + fmt(x) + "' y='" + fmt(p.y0 + p.h + 16) + "' text-anchor='middle'>" +
-              label(t) + "</text>";
+      *svg += "<text x='" + svgNumber(x) + "' y='" + svgNumber(p.y0 + p.h + 16) +
+              "' text-anchor='middle'>" + svgLabel(t) + "</text>";
     *svg += "\n";
   }
-  *svg += "<text x='" + fmt(p.x0 - 48) + "' y='" + fmt(p.y0 + p.h / 2) +
-          "' text-anchor='middle' transform='rotate(-90 " + fmt(p.x0 - 48) + " " +
-          fmt(p.y0 + p.h / 2) + ")'>" + escape(ylabel) + "</text>\n";
+  *svg += "<text x='" + svgNumber(p.x0 - 48) + "' y='" + svgNumber(p.y0 + p.h / 2) +
+          "' text-anchor='middle' transform='rotate(-90 " + svgNumber(p.x0 - 48) + " " +
+          svgNumber(p.y0 + p.h / 2) + ")'>" + svgEscape(ylabel) + "</text>\n";
 }
 
 /// A polyline of v(t), decimated to the min and max of each pixel column.
@@ -93,7 +64,7 @@ void series(std::string* svg, const Panel& p, const std::vector<double>& t,
   std::string pts;
   const int columns = std::max(1, static_cast<int>(p.w));
   const size_t n = t.size();
-  auto add = [&](size_t k) { pts += fmt(p.X(t[k])) + "," + fmt(p.Y(v[k])) + " "; };
+  auto add = [&](size_t k) { pts += svgNumber(p.X(t[k])) + "," + svgNumber(p.Y(v[k])) + " "; };
   if (n <= static_cast<size_t>(2 * columns)) {
     for (size_t k = 0; k < n; ++k) add(k);
   } else {
@@ -128,9 +99,9 @@ void laneRects(std::string* svg, const Panel& p, const std::vector<double>& t,
     if (b >= 0) {
       const int row = row_of.at(b);
       const double x0 = p.X(t[k]), x1 = p.X(t[e] + dt);
-      *svg += "<rect x='" + fmt(x0) + "' y='" + fmt(p.y0 + row * row_h + inset) + "' width='" +
-              fmt(std::max(0.5, x1 - x0)) + "' height='" + fmt(row_h - 2 * inset) + "' fill='" +
-              fill + "'/>\n";
+      *svg += "<rect x='" + svgNumber(x0) + "' y='" + svgNumber(p.y0 + row * row_h + inset) +
+              "' width='" + svgNumber(std::max(0.5, x1 - x0)) + "' height='" +
+              svgNumber(row_h - 2 * inset) + "' fill='" + fill + "'/>\n";
     }
     k = e + 1;
   }
@@ -196,21 +167,17 @@ std::string forcePlotSvg(const RobotModel& robot, const ForcePlotData& d) {
   const Panel p3{left, 470, pw, std::max(row_h, row_h * rows.size()), t0, t1, 0.0, 1.0};
   const double H = p3.y0 + p3.h + 60;
 
-  std::string svg = "<svg xmlns='http://www.w3.org/2000/svg' width='" + fmt(W) + "' height='" +
-                    fmt(H) + "' font-family='sans-serif' font-size='12'>\n";
-  svg += "<rect width='100%' height='100%' fill='white'/>\n";
-  svg += "<text x='" + fmt(W / 2) + "' y='22' text-anchor='middle' font-size='15'>" +
-         escape(d.title) + "</text>\n";
+  std::string svg = detail::svgOpen(W, H, W / 2, d.title);
   axes(&svg, p1, "|f| (N)", false);
   if (truth) series(&svg, p1, d.t, norm_true, "stroke='#2ca02c' stroke-width='4' opacity='0.5'");
   series(&svg, p1, d.t, norm_est, "stroke='#1f4e9c' stroke-width='1.3'");
-  svg += "<line x1='" + fmt(p1.x0) + "' y1='" + fmt(p1.Y(d.threshold)) + "' x2='" +
-         fmt(p1.x0 + p1.w) + "' y2='" + fmt(p1.Y(d.threshold)) +
+  svg += "<line x1='" + svgNumber(p1.x0) + "' y1='" + svgNumber(p1.Y(d.threshold)) + "' x2='" +
+         svgNumber(p1.x0 + p1.w) + "' y2='" + svgNumber(p1.Y(d.threshold)) +
          "' stroke='#d62728' stroke-dasharray='6,4'/>\n";
-  svg += "<text x='" + fmt(p1.x0 + 8) + "' y='" + fmt(p1.y0 + 16) +
+  svg += "<text x='" + svgNumber(p1.x0 + 8) + "' y='" + svgNumber(p1.y0 + 16) +
          "'><tspan fill='#1f4e9c'>estimated</tspan>" +
          (truth ? "  <tspan fill='#2ca02c'>true</tspan>" : "") +
-         "  <tspan fill='#d62728'>threshold " + label(d.threshold) + " N</tspan></text>\n";
+         "  <tspan fill='#d62728'>threshold " + svgLabel(d.threshold) + " N</tspan></text>\n";
 
   axes(&svg, p2, "f (N), world", false);
   const char* colors[3] = {"#d62728", "#2ca02c", "#1f77b4"};
@@ -224,22 +191,22 @@ std::string forcePlotSvg(const RobotModel& robot, const ForcePlotData& d) {
              std::string("stroke='") + colors[i] + "' stroke-width='1' stroke-dasharray='5,3'");
     }
   }
-  svg += "<text x='" + fmt(p2.x0 + 8) + "' y='" + fmt(p2.y0 + 16) +
+  svg += "<text x='" + svgNumber(p2.x0 + 8) + "' y='" + svgNumber(p2.y0 + 16) +
          "'><tspan fill='#d62728'>fx</tspan> <tspan fill='#2ca02c'>fy</tspan> <tspan "
          "fill='#1f77b4'>fz</tspan>  (estimated solid" +
          std::string(truth ? ", true dashed" : "") + ")</text>\n";
 
-  svg += "<rect x='" + fmt(p3.x0) + "' y='" + fmt(p3.y0) + "' width='" + fmt(p3.w) + "' height='" +
-         fmt(p3.h) + "' fill='none' stroke='#444'/>\n";
+  svg += "<rect x='" + svgNumber(p3.x0) + "' y='" + svgNumber(p3.y0) + "' width='" +
+         svgNumber(p3.w) + "' height='" + svgNumber(p3.h) + "' fill='none' stroke='#444'/>\n";
   for (size_t r = 0; r < rows.size(); ++r)
-    svg += "<text x='" + fmt(p3.x0 - 6) + "' y='" + fmt(p3.y0 + (r + 0.5) * row_h + 4) +
-           "' text-anchor='end'>" + escape(robot.bodies[rows[r]].name) + "</text>\n";
+    svg += "<text x='" + svgNumber(p3.x0 - 6) + "' y='" + svgNumber(p3.y0 + (r + 0.5) * row_h + 4) +
+           "' text-anchor='end'>" + svgEscape(robot.bodies[rows[r]].name) + "</text>\n";
   if (truth) laneRects(&svg, p3, d.t, d.body_true, row_of, row_h, 1.0, "#b7e4b7");
   laneRects(&svg, p3, d.t, d.body_est, row_of, row_h, 7.0, "#1f4e9c");
   for (double t : niceTicks(t0, t1, 10))
-    svg += "<text x='" + fmt(p3.X(t)) + "' y='" + fmt(p3.y0 + p3.h + 16) +
-           "' text-anchor='middle'>" + label(t) + "</text>\n";
-  svg += "<text x='" + fmt(p3.x0 + p3.w / 2) + "' y='" + fmt(p3.y0 + p3.h + 36) +
+    svg += "<text x='" + svgNumber(p3.X(t)) + "' y='" + svgNumber(p3.y0 + p3.h + 16) +
+           "' text-anchor='middle'>" + svgLabel(t) + "</text>\n";
+  svg += "<text x='" + svgNumber(p3.x0 + p3.w / 2) + "' y='" + svgNumber(p3.y0 + p3.h + 36) +
          "' text-anchor='middle'>t (s); link lane: isolated (dark)" +
          std::string(truth ? " over true (pale)" : "") + "</text>\n";
   svg += "</svg>\n";
@@ -257,18 +224,14 @@ std::string multiForcePlotSvg(const RobotModel& robot, const MultiForcePlotData&
   const Panel pc{left, 40, pw, 90, t0, t1, 0.0, cmax + 0.5};
   const double lane_h = 110, strip_h = 16, gap = 44;
   const double H = pc.y0 + pc.h + gap + d.lanes.size() * (lane_h + strip_h + gap) + 30;
-  std::string svg = "<svg xmlns='http://www.w3.org/2000/svg' width='" + fmt(W) + "' height='" +
-                    fmt(H) + "' font-family='sans-serif' font-size='12'>\n";
-  svg += "<rect width='100%' height='100%' fill='white'/>\n";
-  svg += "<text x='" + fmt(W / 2) + "' y='22' text-anchor='middle' font-size='15'>" +
-         escape(d.title) + "</text>\n";
+  std::string svg = detail::svgOpen(W, H, W / 2, d.title);
   axes(&svg, pc, "contacts", false);
   auto toDouble = [](const std::vector<int>& v) { return std::vector<double>(v.begin(), v.end()); };
   if (truth)
     series(&svg, pc, d.t, toDouble(d.count_true),
            "stroke='#2ca02c' stroke-width='4' opacity='0.5'");
   series(&svg, pc, d.t, toDouble(d.count_est), "stroke='#1f4e9c' stroke-width='1.3'");
-  svg += "<text x='" + fmt(pc.x0 + 8) + "' y='" + fmt(pc.y0 + 16) +
+  svg += "<text x='" + svgNumber(pc.x0 + 8) + "' y='" + svgNumber(pc.y0 + 16) +
          "'><tspan fill='#1f4e9c'>estimated count</tspan>" +
          (truth ? "  <tspan fill='#2ca02c'>true count</tspan>" : "") + "</text>\n";
   double y = pc.y0 + pc.h + gap;
@@ -278,18 +241,18 @@ std::string multiForcePlotSvg(const RobotModel& robot, const MultiForcePlotData&
     for (double v : lane.f_true) vmax = std::max(vmax, v);
     const Panel p{left, y, pw, lane_h, t0, t1, 0.0, std::max(1.0, vmax * 1.1)};
     axes(&svg, p, "|f| (N)", false);
-    svg +=
-        "<text x='" + fmt(p.x0) + "' y='" + fmt(p.y0 - 6) + "'>" + escape(lane.label) + "</text>\n";
+    svg += "<text x='" + svgNumber(p.x0) + "' y='" + svgNumber(p.y0 - 6) + "'>" +
+           svgEscape(lane.label) + "</text>\n";
     if (!lane.f_true.empty())
       series(&svg, p, d.t, lane.f_true, "stroke='#2ca02c' stroke-width='4' opacity='0.5'");
     series(&svg, p, d.t, lane.f_est, "stroke='#1f4e9c' stroke-width='1.3'");
-    svg += "<line x1='" + fmt(p.x0) + "' y1='" + fmt(p.Y(d.threshold)) + "' x2='" +
-           fmt(p.x0 + p.w) + "' y2='" + fmt(p.Y(d.threshold)) +
+    svg += "<line x1='" + svgNumber(p.x0) + "' y1='" + svgNumber(p.Y(d.threshold)) + "' x2='" +
+           svgNumber(p.x0 + p.w) + "' y2='" + svgNumber(p.Y(d.threshold)) +
            "' stroke='#d62728' stroke-dasharray='6,4'/>\n";
     // The link strip: one row; every body of the lane gets the row.
     const Panel ps{left, y + lane_h + 2, pw, strip_h, t0, t1, 0.0, 1.0};
-    svg += "<rect x='" + fmt(ps.x0) + "' y='" + fmt(ps.y0) + "' width='" + fmt(ps.w) +
-           "' height='" + fmt(ps.h) + "' fill='none' stroke='#444'/>\n";
+    svg += "<rect x='" + svgNumber(ps.x0) + "' y='" + svgNumber(ps.y0) + "' width='" +
+           svgNumber(ps.w) + "' height='" + svgNumber(ps.h) + "' fill='none' stroke='#444'/>\n";
     std::map<int, int> row_of;
     std::vector<int> right_est(n, -1), wrong_est(n, -1);
     for (size_t k = 0; k < n; ++k) {
@@ -311,17 +274,17 @@ std::string multiForcePlotSvg(const RobotModel& robot, const MultiForcePlotData&
       if (b >= 0) ++seen[b];
     for (const auto& [b, count] : seen)
       links += (links.empty() ? "" : ", ") + robot.bodies[b].name + " " +
-               label(std::round(1000.0 * count / std::max<size_t>(1, n)) / 10.0) + "%";
-    svg += "<text x='" + fmt(ps.x0 - 6) + "' y='" + fmt(ps.y0 + 12) +
-           "' text-anchor='end'>link</text><text x='" + fmt(ps.x0) + "' y='" +
-           fmt(ps.y0 + ps.h + 14) + "' fill='#555'>estimated on (share of all samples): " +
-           escape(links.empty() ? "-" : links) + "</text>\n";
+               svgLabel(std::round(1000.0 * count / std::max<size_t>(1, n)) / 10.0) + "%";
+    svg += "<text x='" + svgNumber(ps.x0 - 6) + "' y='" + svgNumber(ps.y0 + 12) +
+           "' text-anchor='end'>link</text><text x='" + svgNumber(ps.x0) + "' y='" +
+           svgNumber(ps.y0 + ps.h + 14) + "' fill='#555'>estimated on (share of all samples): " +
+           svgEscape(links.empty() ? "-" : links) + "</text>\n";
     y += lane_h + strip_h + gap;
   }
   for (double t : niceTicks(t0, t1, 10))
-    svg += "<text x='" + fmt(pc.X(t)) + "' y='" + fmt(H - 14) + "' text-anchor='middle'>" +
-           label(t) + "</text>\n";
-  svg += "<text x='" + fmt(W - right) + "' y='" + fmt(H - 2) +
+    svg += "<text x='" + svgNumber(pc.X(t)) + "' y='" + svgNumber(H - 14) +
+           "' text-anchor='middle'>" + svgLabel(t) + "</text>\n";
+  svg += "<text x='" + svgNumber(W - right) + "' y='" + svgNumber(H - 2) +
          "' text-anchor='end'>t (s); force: estimated (blue)" +
          std::string(truth ? " over true (pale green)" : "") +
          "; link strip: on the true link (green), on another (orange)</text>\n";
@@ -373,11 +336,7 @@ std::string robotPlotSvg(const RobotModel& robot, const RobotPlotData& d) {
   const double scale = panel_h / (hi.z() - lo.z());
   const double w0 = (hi.y() - lo.y()) * scale, w1 = (hi.x() - lo.x()) * scale;
   const double W = w0 + w1 + 60, H = panel_h + 110;
-  std::string svg = "<svg xmlns='http://www.w3.org/2000/svg' width='" + fmt(W) + "' height='" +
-                    fmt(H) + "' font-family='sans-serif' font-size='12'>\n";
-  svg += "<rect width='100%' height='100%' fill='white'/>\n";
-  svg += "<text x='" + fmt(W / 2) + "' y='22' text-anchor='middle' font-size='15'>" +
-         escape(d.title) + "</text>\n";
+  std::string svg = detail::svgOpen(W, H, W / 2, d.title);
   const std::set<int> est(d.estimated_bodies.begin(), d.estimated_bodies.end());
   const std::set<int> tru(d.true_bodies.begin(), d.true_bodies.end());
   double x_off = 20.0;
@@ -388,13 +347,14 @@ std::string robotPlotSvg(const RobotModel& robot, const RobotPlotData& d) {
     auto sx = [&](const Eigen::Vector3d& p) { return x_off + (p[view.axis_x] - xmin) * scale; };
     auto sy = [&](const Eigen::Vector3d& p) { return y_off + (hi.z() - p.z()) * scale; };
     const double pw = v == 0 ? w0 : w1;
-    svg += "<rect x='" + fmt(x_off) + "' y='" + fmt(y_off) + "' width='" + fmt(pw) + "' height='" +
-           fmt(panel_h) + "' fill='none' stroke='#bbb'/>\n";
-    svg += "<text x='" + fmt(x_off + pw / 2) + "' y='" + fmt(y_off + panel_h + 18) +
+    svg += "<rect x='" + svgNumber(x_off) + "' y='" + svgNumber(y_off) + "' width='" +
+           svgNumber(pw) + "' height='" + svgNumber(panel_h) + "' fill='none' stroke='#bbb'/>\n";
+    svg += "<text x='" + svgNumber(x_off + pw / 2) + "' y='" + svgNumber(y_off + panel_h + 18) +
            "' text-anchor='middle'>" + view.name + "</text>\n";
     // Floor line z = 0.
-    svg += "<line x1='" + fmt(x_off) + "' y1='" + fmt(y_off + hi.z() * scale) + "' x2='" +
-           fmt(x_off + pw) + "' y2='" + fmt(y_off + hi.z() * scale) + "' stroke='#999'/>\n";
+    svg += "<line x1='" + svgNumber(x_off) + "' y1='" + svgNumber(y_off + hi.z() * scale) +
+           "' x2='" + svgNumber(x_off + pw) + "' y2='" + svgNumber(y_off + hi.z() * scale) +
+           "' stroke='#999'/>\n";
     std::vector<const Shape*> order;
     for (const auto& s : shapes) order.push_back(&s);
     std::sort(order.begin(), order.end(), [&](const Shape* a, const Shape* b) {
@@ -405,7 +365,7 @@ std::string robotPlotSvg(const RobotModel& robot, const RobotPlotData& d) {
       std::vector<Eigen::Vector2d> pts;
       for (const auto& p : s->p_W) pts.emplace_back(sx(p), sy(p));
       std::string poly;
-      for (const auto& p : hull2d(pts)) poly += fmt(p.x()) + "," + fmt(p.y()) + " ";
+      for (const auto& p : hull2d(pts)) poly += svgNumber(p.x()) + "," + svgNumber(p.y()) + " ";
       const bool e = est.count(s->body) > 0, t = tru.count(s->body) > 0;
       const size_t b = static_cast<size_t>(s->body);
       const std::string fill = b < d.body_fill.size() && !d.body_fill[b].empty() ? d.body_fill[b]
@@ -413,35 +373,37 @@ std::string robotPlotSvg(const RobotModel& robot, const RobotPlotData& d) {
                                                                                  : "#d9d9d9";
       svg += "<polygon points='" + poly + "' fill='" + fill + "' stroke='" +
              (t ? "#2ca02c" : "#666") + "' stroke-width='" + (t ? "2" : "0.6") +
-             "' stroke-linejoin='round'><title>" + escape(robot.bodies[s->body].name) +
+             "' stroke-linejoin='round'><title>" + svgEscape(robot.bodies[s->body].name) +
              "</title></polygon>\n";
     }
     for (const auto& l : d.lines) {
       const Eigen::Vector3d c = l.point_found ? l.p_WC : l.p_W;
       const Eigen::Vector3d a = c - 0.4 * l.d_W, b = c + 0.4 * l.d_W;
-      svg += "<line x1='" + fmt(sx(a)) + "' y1='" + fmt(sy(a)) + "' x2='" + fmt(sx(b)) + "' y2='" +
-             fmt(sy(b)) + "' stroke='#1f4e9c' stroke-width='1' opacity='0.6'/>\n";
+      svg += "<line x1='" + svgNumber(sx(a)) + "' y1='" + svgNumber(sy(a)) + "' x2='" +
+             svgNumber(sx(b)) + "' y2='" + svgNumber(sy(b)) +
+             "' stroke='#1f4e9c' stroke-width='1' opacity='0.6'/>\n";
       if (l.point_found)
-        svg += "<circle cx='" + fmt(sx(l.p_WC)) + "' cy='" + fmt(sy(l.p_WC)) +
+        svg += "<circle cx='" + svgNumber(sx(l.p_WC)) + "' cy='" + svgNumber(sy(l.p_WC)) +
                "' r='3' fill='#d62728'/>\n";
     }
     for (const auto& p : d.true_points_W) {
       const double x = sx(p), y = sy(p);
-      svg += "<path d='M" + fmt(x - 5) + "," + fmt(y - 5) + "L" + fmt(x + 5) + "," + fmt(y + 5) +
-             "M" + fmt(x - 5) + "," + fmt(y + 5) + "L" + fmt(x + 5) + "," + fmt(y - 5) +
-             "' stroke='#2ca02c' stroke-width='2'/>\n";
+      svg += "<path d='M" + svgNumber(x - 5) + "," + svgNumber(y - 5) + "L" + svgNumber(x + 5) +
+             "," + svgNumber(y + 5) + "M" + svgNumber(x - 5) + "," + svgNumber(y + 5) + "L" +
+             svgNumber(x + 5) + "," + svgNumber(y - 5) + "' stroke='#2ca02c' stroke-width='2'/>\n";
     }
     x_off += pw + 20.0;
   }
   if (!d.caption.empty()) {
     for (size_t i = 0; i < d.caption.size() && i < 2; ++i)
-      svg += "<text x='20' y='" + fmt(H - 30 + 18 * i) + "'>" + escape(d.caption[i]) + "</text>\n";
+      svg += "<text x='20' y='" + svgNumber(H - 30 + 18 * i) + "'>" + svgEscape(d.caption[i]) +
+             "</text>\n";
     return svg + "</svg>\n";
   }
-  svg += "<text x='20' y='" + fmt(H - 30) +
+  svg += "<text x='20' y='" + svgNumber(H - 30) +
          "'>lines of action (blue), contact points found (red dots), true points (green "
          "crosses);</text>\n<text x='20' y='" +
-         fmt(H - 12) + "'>isolated link filled orange, true link outlined green</text>\n";
+         svgNumber(H - 12) + "'>isolated link filled orange, true link outlined green</text>\n";
   svg += "</svg>\n";
   return svg;
 }

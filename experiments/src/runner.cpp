@@ -11,6 +11,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "format.h"
 #include "metrics_json.h"
 #include "proprio/core/model_error.h"
 #include "proprio/core/plant.h"
@@ -26,6 +27,8 @@ namespace proprio {
 namespace fs = std::filesystem;
 
 namespace {
+
+using detail::fixedCell;
 
 const char* kEstimatesHeader =
     "t,detected,fx,fy,fz,link,point_found,px,py,pz,lx,ly,lz,status,line_determined,point_method,"
@@ -737,19 +740,7 @@ void printSummary(const RunOptions& options, const RunResult& result) {
   out << std::flush;
 }
 
-std::string pct(double v) {
-  if (!std::isfinite(v)) return "-";
-  char buf[32];
-  std::snprintf(buf, sizeof(buf), "%.1f", 100.0 * v);
-  return buf;
-}
-
-std::string fixed(double v, double scale, int digits) {
-  if (!std::isfinite(v)) return "-";
-  char buf[32];
-  std::snprintf(buf, sizeof(buf), "%.*f", digits, v * scale);
-  return buf;
-}
+std::string pct(double v) { return fixedCell(v, 100.0, 1); }
 
 /// The multi-contact part of the summary: counts, times, then per contact single and multi.
 std::string multiSummary(const RunResult& r) {
@@ -769,10 +760,11 @@ std::string multiSummary(const RunResult& r) {
   if (m.has_truth)
     out << ", count right " << pct(m.count_accuracy) << " %, count changes followed " << followed
         << "/" << m.count_changes.size() << " (worst " << worst << " smp)";
-  out << "\n  solve ms med/99 " << fixed(m.solve_seconds.median, 1e3, 2) << "/"
-      << fixed(m.solve_seconds.p99, 1e3, 2) << ", update ms med/99 "
-      << fixed(m.update_seconds.median, 1e3, 2) << "/" << fixed(m.update_seconds.p99, 1e3, 2)
-      << ", iterations med " << fixed(m.iterations.median, 1, 0) << "; statuses:";
+  out << "\n  solve ms med/99 " << fixedCell(m.solve_seconds.median, 1e3, 2) << "/"
+      << fixedCell(m.solve_seconds.p99, 1e3, 2) << ", update ms med/99 "
+      << fixedCell(m.update_seconds.median, 1e3, 2) << "/"
+      << fixedCell(m.update_seconds.p99, 1e3, 2) << ", iterations med "
+      << fixedCell(m.iterations.median, 1, 0) << "; statuses:";
   for (const auto& [name, count] : m.statuses) out << " " << name << " " << count;
   out << "\n";
   if (!m.has_truth || r.contact_names.empty()) return out.str();
@@ -785,8 +777,8 @@ std::string multiSummary(const RunResult& r) {
     for (int i = 0; i < 2; ++i) {
       const MultiContactMetrics& cm = both[i]->contacts[c];
       std::snprintf(buf, sizeof(buf), "%13s %6s %7s %6s", pct(cm.link_accuracy).c_str(),
-                    fixed(cm.force_error.median, 1, 2).c_str(), pct(cm.found_rate).c_str(),
-                    fixed(cm.point_error.median, 1e3, 1).c_str());
+                    fixedCell(cm.force_error.median, 1, 2).c_str(), pct(cm.found_rate).c_str(),
+                    fixedCell(cm.point_error.median, 1e3, 1).c_str());
       cells[i] = buf;
     }
     std::snprintf(buf, sizeof(buf), "%-20s %-22s | %-31s | %-31s\n", r.contact_names[c].c_str(),
@@ -942,10 +934,11 @@ std::string summaryTable(const RunResult& r) {
         m.has_truth && detected ? ("worst " + std::to_string(worst_end)).c_str() : "-",
         pct(m.false_alarm_rate).c_str(), pct(m.missed_rate).c_str(),
         pct(m.isolation_accuracy).c_str(),
-        (fixed(m.force_error.median, 1, 2) + "/" + fixed(m.force_error.p90, 1, 2)).c_str(),
+        (fixedCell(m.force_error.median, 1, 2) + "/" + fixedCell(m.force_error.p90, 1, 2)).c_str(),
         pct(m.found_rate).c_str(),
-        (fixed(m.point_error.median, 1e3, 1) + "/" + fixed(m.point_error.p90, 1e3, 1)).c_str(),
-        (fixed(m.update_seconds.median, 1e3, 2) + "/" + fixed(m.update_seconds.p99, 1e3, 2))
+        (fixedCell(m.point_error.median, 1e3, 1) + "/" + fixedCell(m.point_error.p90, 1e3, 1))
+            .c_str(),
+        (fixedCell(m.update_seconds.median, 1e3, 2) + "/" + fixedCell(m.update_seconds.p99, 1e3, 2))
             .c_str());
     out << buf;
   }
@@ -982,9 +975,10 @@ std::string summaryTable(const RunResult& r) {
       std::string row = buf;
       for (const auto& v : r.variants) {
         const ContactMetrics& cm = v.metrics.contacts[c];
-        const std::string cell = cm.samples ? cm.link_found + " (" + pct(cm.link_found_share) +
-                                                  "%, " + fixed(cm.force_error.median, 1, 1) + " N)"
-                                            : "-";
+        const std::string cell = cm.samples
+                                     ? cm.link_found + " (" + pct(cm.link_found_share) + "%, " +
+                                           fixedCell(cm.force_error.median, 1, 1) + " N)"
+                                     : "-";
         std::snprintf(buf, sizeof(buf), " %-26s", cell.c_str());
         row += buf;
       }

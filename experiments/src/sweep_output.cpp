@@ -13,6 +13,7 @@
 #include <set>
 #include <sstream>
 
+#include "format.h"
 #include "proprio/core/urdf_loader.h"
 #include "proprio/experiments/csv.h"
 #include "proprio/experiments/plots.h"
@@ -129,14 +130,9 @@ Summary summarize(const std::vector<SweepRow>& rows, const std::vector<SweepTimi
   return s;
 }
 
-std::string fixed(double v, double scale, int digits) {
-  if (!std::isfinite(v)) return "-";
-  char buf[48];
-  std::snprintf(buf, sizeof(buf), "%.*f", digits, v * scale);
-  return buf;
+std::string pct(int k, int n) {
+  return n > 0 ? fixedCell(static_cast<double>(k) / n, 100.0, 1) : "-";
 }
-
-std::string pct(int k, int n) { return n > 0 ? fixed(static_cast<double>(k) / n, 100.0, 1) : "-"; }
 
 std::string summaryMarkdown(const SweepMeta& meta, const Summary& s,
                             const std::vector<std::string>& estimators) {
@@ -159,12 +155,12 @@ std::string summaryMarkdown(const SweepMeta& meta, const Summary& s,
       if (it == s.groups.end()) continue;
       const Group& g = it->second;
       out << "| " << c << " | " << e << " | " << g.contacts << " | " << pct(g.isolated, g.contacts)
-          << " | " << pct(g.found, g.contacts) << " | " << fixed(percentile(g.force, 0.5), 1, 2)
-          << " / " << fixed(percentile(g.force, 0.9), 1, 2) << " | "
-          << fixed(percentile(g.point, 0.5), 1e3, 1) << " / "
-          << fixed(percentile(g.point, 0.9), 1e3, 1) << " | "
-          << fixed(percentile(g.time, 0.5), 1e3, 3) << " / "
-          << fixed(percentile(g.time, 0.99), 1e3, 3);
+          << " | " << pct(g.found, g.contacts) << " | " << fixedCell(percentile(g.force, 0.5), 1, 2)
+          << " / " << fixedCell(percentile(g.force, 0.9), 1, 2) << " | "
+          << fixedCell(percentile(g.point, 0.5), 1e3, 1) << " / "
+          << fixedCell(percentile(g.point, 0.9), 1e3, 1) << " | "
+          << fixedCell(percentile(g.time, 0.5), 1e3, 3) << " / "
+          << fixedCell(percentile(g.time, 0.99), 1e3, 3);
       for (const auto& cause : failureCauses()) {
         const auto k = g.causes.find(cause);
         out << " | " << (k == g.causes.end() ? 0 : k->second);

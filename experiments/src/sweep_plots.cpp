@@ -8,6 +8,7 @@
 #include <map>
 #include <set>
 
+#include "format.h"
 #include "proprio/experiments/plots.h"
 #include "sweep_internal.h"
 
@@ -18,18 +19,6 @@ namespace {
 const char* const kColours[] = {"#1f77b4", "#d62728", "#2ca02c", "#ff7f0e",
                                 "#9467bd", "#8c564b", "#e377c2", "#17becf"};
 const char* const kDashes[] = {"", "6,3", "2,3", "8,3,2,3"};
-
-std::string f1(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof(buf), "%.1f", v);
-  return buf;
-}
-
-std::string g(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof(buf), "%g", v);
-  return buf;
-}
 
 /// A plot frame: x in [x0, x1], y in [0, 1] as a percentage, a title and a legend.
 struct Chart {
@@ -43,64 +32,54 @@ struct Chart {
   Chart(const std::string& title, const std::string& xlabel, const std::string& ylabel, double a,
         double b, const std::vector<double>& xticks)
       : x0(a), x1(b) {
-    svg = "<svg xmlns='http://www.w3.org/2000/svg' width='" + f1(left + w + 190) + "' height='" +
-          f1(top + h + 60) + "' font-family='sans-serif' font-size='12'>\n";
-    svg += "<rect width='100%' height='100%' fill='white'/>\n";
-    svg += "<text x='" + f1(left + w / 2) + "' y='22' text-anchor='middle' font-size='15'>" +
-           title + "</text>\n";
-    svg += "<rect x='" + f1(left) + "' y='" + f1(top) + "' width='" + f1(w) + "' height='" + f1(h) +
-           "' fill='none' stroke='#444'/>\n";
+    svg = svgOpen(left + w + 190, top + h + 60, left + w / 2, title);
+    svg += "<rect x='" + svgNumber(left) + "' y='" + svgNumber(top) + "' width='" + svgNumber(w) +
+           "' height='" + svgNumber(h) + "' fill='none' stroke='#444'/>\n";
     for (int i = 0; i <= 5; ++i) {
       const double y = Y(i / 5.0);
-      svg += "<line x1='" + f1(left) + "' y1='" + f1(y) + "' x2='" + f1(left + w) + "' y2='" +
-             f1(y) + "' stroke='#ddd'/><text x='" + f1(left - 6) + "' y='" + f1(y + 4) +
-             "' text-anchor='end'>" + g(20.0 * i) + "</text>\n";
+      svg += "<line x1='" + svgNumber(left) + "' y1='" + svgNumber(y) + "' x2='" +
+             svgNumber(left + w) + "' y2='" + svgNumber(y) + "' stroke='#ddd'/><text x='" +
+             svgNumber(left - 6) + "' y='" + svgNumber(y + 4) + "' text-anchor='end'>" +
+             svgLabel(20.0 * i) + "</text>\n";
     }
     for (double t : xticks) {
       const double x = X(t);
-      svg += "<line x1='" + f1(x) + "' y1='" + f1(top) + "' x2='" + f1(x) + "' y2='" + f1(top + h) +
-             "' stroke='#eee'/><text x='" + f1(x) + "' y='" + f1(top + h + 16) +
-             "' text-anchor='middle'>" + g(t) + "</text>\n";
+      svg += "<line x1='" + svgNumber(x) + "' y1='" + svgNumber(top) + "' x2='" + svgNumber(x) +
+             "' y2='" + svgNumber(top + h) + "' stroke='#eee'/><text x='" + svgNumber(x) + "' y='" +
+             svgNumber(top + h + 16) + "' text-anchor='middle'>" + svgLabel(t) + "</text>\n";
     }
-    svg += "<text x='" + f1(left + w / 2) + "' y='" + f1(top + h + 40) + "' text-anchor='middle'>" +
-           xlabel + "</text>\n";
-    svg += "<text x='" + f1(left - 45) + "' y='" + f1(top + h / 2) +
-           "' text-anchor='middle' transform='rotate(-90 " + f1(left - 45) + " " + f1(top + h / 2) +
-           ")'>" + ylabel + "</text>\n";
+    svg += "<text x='" + svgNumber(left + w / 2) + "' y='" + svgNumber(top + h + 40) +
+           "' text-anchor='middle'>" + xlabel + "</text>\n";
+    svg += "<text x='" + svgNumber(left - 45) + "' y='" + svgNumber(top + h / 2) +
+           "' text-anchor='middle' transform='rotate(-90 " + svgNumber(left - 45) + " " +
+           svgNumber(top + h / 2) + ")'>" + ylabel + "</text>\n";
   }
 
   void line(const std::vector<std::pair<double, double>>& pts, const std::string& colour,
             const std::string& dash, bool markers) {
     std::string p;
-    for (const auto& [x, y] : pts) p += f1(X(x)) + "," + f1(Y(y)) + " ";
+    for (const auto& [x, y] : pts) p += svgNumber(X(x)) + "," + svgNumber(Y(y)) + " ";
     svg += "<polyline fill='none' stroke='" + colour + "' stroke-width='1.8'" +
            (dash.empty() ? "" : " stroke-dasharray='" + dash + "'") + " points='" + p + "'/>\n";
     if (markers)
       for (const auto& [x, y] : pts)
-        svg +=
-            "<circle cx='" + f1(X(x)) + "' cy='" + f1(Y(y)) + "' r='3' fill='" + colour + "'/>\n";
+        svg += "<circle cx='" + svgNumber(X(x)) + "' cy='" + svgNumber(Y(y)) + "' r='3' fill='" +
+               colour + "'/>\n";
   }
 
   void legend(int i, const std::string& text, const std::string& colour, const std::string& dash) {
     const double y = top + 10 + 18 * i, x = left + w + 14;
-    svg += "<line x1='" + f1(x) + "' y1='" + f1(y) + "' x2='" + f1(x + 24) + "' y2='" + f1(y) +
-           "' stroke='" + colour + "' stroke-width='1.8'" +
-           (dash.empty() ? "" : " stroke-dasharray='" + dash + "'") + "/><text x='" + f1(x + 30) +
-           "' y='" + f1(y + 4) + "'>" + text + "</text>\n";
+    svg += "<line x1='" + svgNumber(x) + "' y1='" + svgNumber(y) + "' x2='" + svgNumber(x + 24) +
+           "' y2='" + svgNumber(y) + "' stroke='" + colour + "' stroke-width='1.8'" +
+           (dash.empty() ? "" : " stroke-dasharray='" + dash + "'") + "/><text x='" +
+           svgNumber(x + 30) + "' y='" + svgNumber(y + 4) + "'>" + text + "</text>\n";
   }
 
   std::string done() { return svg + "</svg>\n"; }
 };
 
 std::vector<double> ticks(double lo, double hi) {
-  const double raw = (hi - lo) / 8.0;
-  const double mag = std::pow(10.0, std::floor(std::log10(raw)));
-  double step = mag;
-  for (double m : {1.0, 2.0, 5.0, 10.0})
-    if (m * mag >= raw) {
-      step = m * mag;
-      break;
-    }
+  const double step = tickStep((hi - lo) / 8.0);
   std::vector<double> t;
   for (double v = std::ceil(lo / step) * step; v <= hi + 1e-9; v += step) t.push_back(v);
   return t;
