@@ -1,11 +1,13 @@
 #include "proprio/core/plant.h"
 
+#include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
 #include <random>
 #include <stdexcept>
 #include <string>
 
+#include "plant_integrator.h"
 #include "simbody_robot.h"
 
 namespace proprio {
@@ -225,7 +227,7 @@ struct Plant::Impl {
   PlantConfig config;
   SensorLayout layout;
   detail::SimbodyRobot sb;
-  std::unique_ptr<SimTK::Integrator> integ;
+  std::unique_ptr<detail::PlantIntegrator> integ;
   NoiseFigures noise;
   std::mt19937_64 rng;
   Eigen::VectorXd torque_bias, torque_gain;
@@ -268,16 +270,18 @@ struct Plant::Impl {
   double foot_jump_tolerance = 0;
   PlantRestarts stats;
   PlantIntegratorStats integ_at_start;  ///< the integrator's statistics when the run started
-  PlantIntegratorStats integratorTotals() const {
-    PlantIntegratorStats x;
-    x.steps = integ->getNumStepsTaken();
-    x.attempts = integ->getNumStepsAttempted();
-    x.error_failures = integ->getNumErrorTestFailures();
-    x.convergence_failures = integ->getNumConvergenceTestFailures();
-    x.realizations = integ->getNumRealizations();
-    x.iterations = integ->getNumIterations();
-    return x;
-  }
+  PlantIntegratorStats integratorTotals() const { return integ->totals(); }
+  /// Scratch of stiffJacobian (sized by build()): the generalized forces' derivatives with
+  /// respect to the displacements and the speeds (nu x nu), a foot's frame Jacobian, a point's.
+  struct JacobianScratch {
+    Eigen::MatrixXd K, D, PK, G, W, S;
+    Eigen::Matrix<double, 3, Eigen::Dynamic> Jp, dJ;
+    Eigen::VectorXd gx, sx;
+    SimTK::Matrix JF, G_sim;
+    SimTK::Vector in_u, out_u, in_q, out_q;
+    Eigen::LDLT<Eigen::MatrixXd> S_ldlt;
+  };
+  mutable JacobianScratch jac;
   double period = 0.005;
   StabilizerState stab;
   double ramp_t0 = 0;         ///< simulation time the PD references started ramping to q_next
@@ -373,6 +377,175 @@ struct Plant::Impl {
       if (!e.spec.active(t)) continue;
       const SimTK::MobilizedBody& mb = sb.bodies[e.body];
       mb.applyForceToBodyPoint(s, toSim(e.p_B), forceW(e, s, t), body_forces);
+    }
+  }
+
+  // d f / d p and d f / d v of pointForce at (p, v) (W, 3 x 3 each), zero off the floor.
+  void pointForceDerivatives(const FootPoint& fp, const SimTK::Vec3& p, const SimTK::Vec3& v,
+                             Eigen::Matrix3d* dp, Eigen::Matrix3d* dv) const {
+    dp->setZero();
+    dv->setZero();
+    const double fn = normalForce(p, v);
+    if (fn <= 0.0) return;
+    // fn = k_n d (1 - c_n v_z), d = -p_z.
+    Eigen::RowVector3d dfn_dp(0, 0, -k_n * (1.0 + c_n * (-v[2])));
+    Eigen::RowVector3d dfn_dv(0, 0, -k_n * (-p[2]) * c_n);
+    dp->row(2) = dfn_dp;
+    dv->row(2) = dfn_dv;
+    const Eigen::Vector2d raw(-(k_t * (p[0] - fp.anchor_W[0]) + d_t * v[0]),
+                              -(k_t * (p[1] - fp.anchor_W[1]) + d_t * v[1]));
+    const double vt = std::sqrt(v[0] * v[0] + v[1] * v[1]);
+    const double mu = fp.slipping ? config.contact.mu_dynamic + config.contact.mu_viscous * vt
+                                  : config.contact.mu_static;
+    const double lim = mu * fn, n = raw.norm();
+    if (!(n > lim)) {
+      (*dp)(0, 0) = (*dp)(1, 1) = -k_t;
+      (*dv)(0, 0) = (*dv)(1, 1) = -d_t;
+      return;
+    }
+    // Clamped: ft = lim raw / |raw|; d ft = lim / n (I - t t^T) d raw + t d lim.
+    const Eigen::Vector2d t = raw / n;
+    const Eigen::Matrix2d proj = (lim / n) * (Eigen::Matrix2d::Identity() - t * t.transpose());
+    dp->topLeftCorner<2, 2>() = -k_t * proj;
+    dv->topLeftCorner<2, 2>() = -d_t * proj;
+    dp->topRows<2>() += t * (mu * dfn_dp);
+    dv->topRows<2>() += t * (mu * dfn_dv);
+    if (fp.slipping && vt > 0.0) {
+      const double c = config.contact.mu_viscous * fn / vt;
+      dv->topLeftCorner<2, 2>() += t * Eigen::RowVector2d(c * v[0], c * v[1]);
+    }
+  }
+
+  void sizeJacobianScratch(const SimTK::State& s) const {
+    const int nu = s.getNU(), nq = s.getNQ(), m = s.getNMultipliers();
+    jac.K.setZero(nu, nu);
+    jac.D.setZero(nu, nu);
+    jac.PK.setZero(nu, nu);
+    jac.Jp.setZero(3, nu);
+    jac.dJ.setZero(3, nu);
+    jac.gx.setZero(m);
+    jac.sx.setZero(m);
+    jac.G.setZero(m, nu);
+    jac.W.setZero(nu, m);
+    jac.S.setZero(m, m);
+    jac.in_u.resize(nu);
+    jac.out_u.resize(nu);
+    jac.in_q.resize(nq);
+    jac.out_q.resize(nq);
+  }
+
+  // x := P x, P the map from generalized force to acceleration under the constraints,
+  // M^-1 - M^-1 G^T (G M^-1 G^T)^-1 G M^-1 (W = M^-1 G^T and S = G W already formed).
+  void constrainedMInv(const SimTK::State& s, Eigen::Ref<Eigen::VectorXd> x) const {
+    const int nu = static_cast<int>(x.size());
+    for (int i = 0; i < nu; ++i) jac.in_u[i] = x[i];
+    sb.matter.multiplyByMInv(s, jac.in_u, jac.out_u);
+    for (int i = 0; i < nu; ++i) x[i] = jac.out_u[i];
+    if (jac.G.rows() == 0) return;
+    jac.gx.noalias() = jac.G * x;
+    jac.sx = jac.S_ldlt.solve(jac.gx);
+    x.noalias() -= jac.W * jac.sx;
+  }
+
+  // The Jacobian of ydot (y = q, u, z) from the stiff terms, for the implicit integrator's Newton
+  // matrix (PlantConfig::Jacobian::kPlant). With F the generalized forces, K = dF/d(displacement)
+  // and D = dF/du (nu x nu: the PD's stiffness and damping, the joints' friction, the sole points'
+  // springs and dampers through their Jacobians, the settling's base damping):
+  //   d qdot / du = N,  d udot / du = P D,  d udot / dq = P K N^-1,  d qdot / dq = 0,
+  // P the constrained M^-1. Gravity, Coriolis, the lever arms' change and the quaternion's
+  // d(N u)/dq are left out: they are soft against the PD and the soles.
+  void stiffJacobian(const SimTK::State& s, double* J, int ld, int ny) const {
+    const int nq = s.getNQ(), nu = s.getNU();
+    Eigen::Map<Eigen::MatrixXd, 0, Eigen::OuterStride<>> Jm(J, ny, ny, Eigen::OuterStride<>(ld));
+    Jm.setZero();
+    Eigen::MatrixXd &K = jac.K, &D = jac.D;
+    K.setZero();
+    D.setZero();
+    for (const PdJoint& p : pd) {
+      K(p.u, p.u) -= p.kp;
+      D(p.u, p.u) -= p.kd;
+    }
+    if (base_damping && robot.floating_base)
+      for (int i = 0; i < 6; ++i)
+        D(sb.base_u + i, sb.base_u + i) -= i < 3 ? settle_c_ang : settle_c_lin;
+    for (const FrictionJoint& fj : friction) {
+      const double q = s.getQ()[fj.q], u = s.getU()[fj.u];
+      const double lim = fj.slipping ? fj.coulomb : fj.stat;
+      if (lim > 0.0 && std::abs(fj.k * (q - fj.anchor) + fj.d * u) < lim) {
+        K(fj.u, fj.u) -= fj.k;
+        D(fj.u, fj.u) -= fj.d;
+      }
+      D(fj.u, fj.u) -= fj.viscous;
+    }
+    if (compliant) {
+      Eigen::Matrix3d dp, dv;
+      for (const Foot& foot : feet) {
+        const SimTK::MobilizedBody& mb = sb.bodies[foot.body];
+        bool touching = false;
+        for (const FootPoint& fp : foot.points)
+          touching = touching || mb.findStationLocationInGround(s, fp.p_B)[2] < 0.0;
+        if (!touching) continue;
+        sb.matter.calcFrameJacobian(s, mb.getMobilizedBodyIndex(), SimTK::Vec3(0), jac.JF);
+        const SimTK::Vec3 o = mb.getBodyOriginLocation(s);
+        for (const FootPoint& fp : foot.points) {
+          const SimTK::Vec3 p = mb.findStationLocationInGround(s, fp.p_B);
+          if (p[2] >= 0.0) continue;
+          const SimTK::Vec3 v = mb.findStationVelocityInGround(s, fp.p_B);
+          pointForceDerivatives(fp, p, v, &dp, &dv);
+          const SimTK::Vec3 r = p - o;
+          // v_p = v_o + w x r: rows 0-2 of JF are w, rows 3-5 v_o.
+          for (int j = 0; j < nu; ++j) {
+            const double w0 = jac.JF(0, j), w1 = jac.JF(1, j), w2 = jac.JF(2, j);
+            jac.Jp(0, j) = jac.JF(3, j) + w1 * r[2] - w2 * r[1];
+            jac.Jp(1, j) = jac.JF(4, j) + w2 * r[0] - w0 * r[2];
+            jac.Jp(2, j) = jac.JF(5, j) + w0 * r[1] - w1 * r[0];
+          }
+          jac.dJ.noalias() = dp * jac.Jp;
+          K.noalias() += jac.Jp.transpose() * jac.dJ;
+          jac.dJ.noalias() = dv * jac.Jp;
+          D.noalias() += jac.Jp.transpose() * jac.dJ;
+        }
+      }
+    }
+    const int m = static_cast<int>(jac.G.rows());
+    if (m > 0) {
+      sb.matter.calcG(s, jac.G_sim);
+      for (int i = 0; i < m; ++i)
+        for (int j = 0; j < nu; ++j) jac.G(i, j) = jac.G_sim(i, j);
+      for (int i = 0; i < m; ++i) {
+        for (int j = 0; j < nu; ++j) jac.in_u[j] = jac.G(i, j);
+        sb.matter.multiplyByMInv(s, jac.in_u, jac.out_u);
+        for (int j = 0; j < nu; ++j) jac.W(j, i) = jac.out_u[j];
+      }
+      jac.S.noalias() = jac.G * jac.W;
+      jac.S_ldlt.compute(jac.S);
+    }
+    // d udot / du = P D.
+    for (int j = 0; j < nu; ++j) {
+      if (D.col(j).isZero(0.0)) continue;
+      auto col = Jm.block(nq, nq + j, nu, 1);
+      jac.PK.col(0) = D.col(j);
+      constrainedMInv(s, jac.PK.col(0));
+      col = jac.PK.col(0);
+    }
+    // d udot / dq = (P K) N^-1, row by row.
+    for (int j = 0; j < nu; ++j) {
+      jac.PK.col(j) = K.col(j);
+      if (!K.col(j).isZero(0.0)) constrainedMInv(s, jac.PK.col(j));
+    }
+    for (int i = 0; i < nu; ++i) {
+      if (jac.PK.row(i).isZero(0.0)) continue;
+      for (int j = 0; j < nu; ++j) jac.in_u[j] = jac.PK(i, j);
+      sb.matter.multiplyByNInv(s, true, jac.in_u, jac.out_q);
+      for (int j = 0; j < nq; ++j) Jm(nq + i, j) = jac.out_q[j];
+    }
+    // d qdot / du = N, column by column.
+    jac.in_u = 0;
+    for (int j = 0; j < nu; ++j) {
+      jac.in_u[j] = 1.0;
+      sb.matter.multiplyByN(s, false, jac.in_u, jac.out_q);
+      jac.in_u[j] = 0.0;
+      for (int i = 0; i < nq; ++i) Jm(i, nq + j) = jac.out_q[i];
     }
   }
 
@@ -924,25 +1097,18 @@ void Plant::Impl::build() {
       fp.anchor_W = SimTK::Vec2(p[0], p[1]);
     }
 
-  switch (c.integrator) {
-    case PlantConfig::Integrator::kRungeKutta3:
-      integ = std::make_unique<SimTK::RungeKutta3Integrator>(sb.system);
-      break;
-    case PlantConfig::Integrator::kSemiExplicitEuler2:
-      integ = std::make_unique<SimTK::SemiExplicitEuler2Integrator>(sb.system);
-      break;
-    case PlantConfig::Integrator::kCPodes:
-      integ = std::make_unique<SimTK::CPodesIntegrator>(sb.system, SimTK::CPodes::BDF,
-                                                        SimTK::CPodes::Newton);
-      break;
-    default:
-      integ = std::make_unique<SimTK::RungeKuttaMersonIntegrator>(sb.system);
-  }
-  integ->setAccuracy(c.accuracy);
-  integ->setAllowInterpolation(false);
-  integ->setMaximumStepSize(period);
   // The period means integrate the readings over the internal steps (Plant::Impl::stepTo).
-  integ->setReturnEveryInternalStep(c.period_mean_sensors);
+  if (c.integrator == PlantConfig::Integrator::kCPodes &&
+      c.jacobian == PlantConfig::Jacobian::kPlant) {
+    sizeJacobianScratch(state);
+    integ = detail::makeCPodesDriver(
+        sb.system, c.accuracy, period, c.period_mean_sensors,
+        [this](const SimTK::State& s, double* J, int ld, int ny) { stiffJacobian(s, J, ld, ny); },
+        robot.floating_base ? std::vector<int>{sb.base_q} : std::vector<int>{});
+  } else {
+    integ = detail::makeSimbodyIntegrator(sb.system, c.integrator, c.accuracy, period,
+                                          c.period_mean_sensors);
+  }
   integ->initialize(state);
 }
 
@@ -1315,7 +1481,7 @@ void Plant::Impl::stepTo(double t) {
   while (integ->getTime() < t) {
     try {
       const double t0 = integ->getTime();
-      integ->stepTo(t, t);
+      integ->stepTo(t);
       if (config.period_mean_sensors && integ->getTime() > t0) {
         // The trapezoid over this internal step (its end already realized by the integrator):
         // the steps are short where the state, and so the contact forces, change fast.
@@ -1335,7 +1501,7 @@ void Plant::Impl::stepTo(double t) {
       retried_step = true;
       ++stats.failed_step;
       integ->updAdvancedState().invalidateAllCacheAtOrAbove(SimTK::Stage::Dynamics);
-      integ->reinitialize(SimTK::Stage::Dynamics, false);
+      integ->reinitialize();
     }
   }
 }
@@ -1359,7 +1525,7 @@ void Plant::Impl::advance() {
   if (updateFriction(integ->getState(), &small_jump)) {
     SimTK::State& s = integ->updAdvancedState();
     s.invalidateAllCacheAtOrAbove(SimTK::Stage::Dynamics);
-    integ->reinitialize(SimTK::Stage::Dynamics, false);
+    integ->reinitialize();
   } else if (small_jump) {
     integ->updAdvancedState().invalidateAllCacheAtOrAbove(SimTK::Stage::Dynamics);
   }
@@ -1388,7 +1554,7 @@ void Plant::Impl::placeAndSettle() {
       base_damping = false;
       SimTK::State& s = integ->updAdvancedState();
       s.invalidateAllCacheAtOrAbove(SimTK::Stage::Dynamics);
-      integ->reinitialize(SimTK::Stage::Dynamics, false);
+      integ->reinitialize();
     }
     advance();
   }
@@ -1424,7 +1590,7 @@ void Plant::Impl::startSettled() {
   s.updY() = settled.y;
   sb.system.realize(s, SimTK::Stage::Velocity);
   s.invalidateAllCacheAtOrAbove(SimTK::Stage::Dynamics);
-  integ->reinitialize(SimTK::Stage::Dynamics, false);
+  integ->reinitialize();
   ++stats.run;
   integ_at_start = integratorTotals();
 }
@@ -1612,7 +1778,36 @@ PlantIntegratorStats Plant::integratorStats() const {
   d.convergence_failures = now.convergence_failures - a.convergence_failures;
   d.realizations = now.realizations - a.realizations;
   d.iterations = now.iterations - a.iterations;
+  d.jacobians = now.jacobians - a.jacobians;
   return d;
+}
+
+Eigen::MatrixXd Plant::dynamicsJacobian(bool finite_difference) const {
+  const Impl& m = *impl_;
+  SimTK::State s = m.integ->getState();
+  m.sb.system.realize(s, SimTK::Stage::Velocity);
+  const int ny = s.getNY();
+  Eigen::MatrixXd J(ny, ny);
+  if (!finite_difference) {
+    m.sizeJacobianScratch(s);
+    m.stiffJacobian(s, J.data(), ny, ny);
+    return J;
+  }
+  const SimTK::Vector y0 = s.getY();
+  SimTK::Vector y = y0;
+  for (int j = 0; j < ny; ++j) {
+    const double h = 1e-7 * std::max(1.0, std::abs(y0[j]));
+    Eigen::VectorXd f[2];
+    for (int side = 0; side < 2; ++side) {
+      y[j] = y0[j] + (side == 0 ? h : -h);
+      s.updY() = y;
+      m.sb.system.realize(s, SimTK::Stage::Acceleration);
+      f[side] = Eigen::Map<const Eigen::VectorXd>(&s.getYDot()[0], ny);
+    }
+    y[j] = y0[j];
+    J.col(j) = (f[0] - f[1]) / (2.0 * h);
+  }
+  return J;
 }
 const Eigen::VectorXd& Plant::postureQ() const { return impl_->q_des; }
 

@@ -54,7 +54,9 @@ BENCHMARK(BM_PlantRealTimeFactor)->Arg(0)->Arg(1)->Unit(benchmark::kSecond)->Ite
 // A dynamic sweep's plant alone: one plant settled for 0.5 s, then 12 trials restarted from it
 // (Plant::restart), each 1 s of a push ramped in over 0.2 s from 0.3 s and held (20-35 N on an
 // elbow, a wrist or a shoulder, sideways, forward or back), on the 1 mm sink (argument 0), rubber
-// soles (1) or rubber soles with period-mean sensors (2, PlantConfig::period_mean_sensors).
+// soles (1) or rubber soles with period-mean sensors (2, PlantConfig::period_mean_sensors), the
+// implicit integrator's Jacobian by CPodes' finite differences (second argument 0) or the plant's
+// own (1, PlantConfig::Jacobian::kPlant).
 // rtf_per_cpu = simulated trial time per CPU second (process CPU time); the integrator's work per
 // control period and the restarts by cause over all trials; real_* the evaluations of the dynamics
 // per period in the first 50 ms after the restart, the rest of the quiet phase, the ramp and the
@@ -68,6 +70,8 @@ void BM_PlantTrials(benchmark::State& state) {
   config.noise = proprio::NoiseConfig::realistic();
   config.contact.sole_modulus = state.range(0) >= 1 ? proprio::PlantContact::kRubberModulus : 0.0;
   config.period_mean_sensors = state.range(0) == 2;
+  config.jacobian = state.range(1) == 1 ? proprio::PlantConfig::Jacobian::kPlant
+                                        : proprio::PlantConfig::Jacobian::kFiniteDifference;
   const char* links[] = {"r_elbow_link", "l_wrist_pitch_link", "r_shoulder_roll_link"};
   const Eigen::Vector3d dirs[] = {{0, 1, 0}, {1, 0, 0}, {-1, 0, 0}, {0, -1, 0}};
   constexpr int kTrials = 12;
@@ -115,6 +119,7 @@ void BM_PlantTrials(benchmark::State& state) {
       sum.convergence_failures += x.convergence_failures;
       sum.realizations += x.realizations;
       sum.iterations += x.iterations;
+      sum.jacobians += x.jacobians;
       restarts = plant.restarts();
       simulated += kRun;
     }
@@ -129,6 +134,7 @@ void BM_PlantTrials(benchmark::State& state) {
   state.counters["conv_failures"] = static_cast<double>(sum.convergence_failures);
   state.counters["iterations_per_period"] = sum.iterations / periods;
   state.counters["realizations_per_period"] = sum.realizations / periods;
+  state.counters["jacobians_per_period"] = sum.jacobians / periods;
   const char* phases[] = {"real_first50ms", "real_quiet", "real_ramp", "real_hold"};
   for (int i = 0; i < 4; ++i)
     state.counters[phases[i]] = phase_periods[i] > 0 ? phase_real[i] / phase_periods[i] : 0;
@@ -138,6 +144,9 @@ void BM_PlantTrials(benchmark::State& state) {
   state.counters["restarts_failed"] = static_cast<double>(restarts.failed_step);
   state.counters["foot_absorbed"] = static_cast<double>(restarts.foot_absorbed);
 }
-BENCHMARK(BM_PlantTrials)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kSecond)->Iterations(1);
+BENCHMARK(BM_PlantTrials)
+    ->ArgsProduct({{0, 1, 2}, {0, 1}})
+    ->Unit(benchmark::kSecond)
+    ->Iterations(1);
 
 }  // namespace

@@ -322,6 +322,9 @@ struct PlantIntegratorStats {
   long convergence_failures = 0;  ///< steps whose Newton iteration failed to converge
   long realizations = 0;          ///< evaluations of the dynamics (Newton, Jacobians, projections)
   long iterations = 0;            ///< Newton iterations
+  /// The plant's own Jacobians of the dynamics (PlantConfig::Jacobian::kPlant; CPodes'
+  /// finite-difference ones are counted in `realizations`, one per state variable each).
+  long jacobians = 0;
 };
 
 struct PlantConfig {
@@ -355,6 +358,15 @@ struct PlantConfig {
   /// effective joint inertia only. All use `accuracy` and never step past a control period.
   enum class Integrator { kCPodes, kRungeKuttaMerson, kRungeKutta3, kSemiExplicitEuler2 };
   Integrator integrator = Integrator::kCPodes;
+  /// The Newton matrix's Jacobian for kCPodes. kFiniteDifference: Simbody's CPodesIntegrator,
+  /// one evaluation of the dynamics per state variable (87 on the project's robot). kPlant: the
+  /// plant drives CPodes itself and builds the Jacobian from what it knows is stiff (the PD
+  /// gains, the joints' friction, the sole points' contact springs and dampers, through the
+  /// point Jacobians and the constrained M^-1; gravity, Coriolis and the contact geometry's own
+  /// change neglected): the Newton iterations converge to the same tolerance, so the trajectory
+  /// differs from kFiniteDifference's only within the integrator's accuracy (docs/plant.md).
+  enum class Jacobian { kFiniteDifference, kPlant };
+  Jacobian jacobian = Jacobian::kPlant;
   double accuracy = 1e-3;  ///< the integrator's relative error tolerance
   /// Period-mean sensors: the force/torque sensors, the motor torque readings and the
   /// accelerometer report their mean over the control period that ends at the sample, as an
@@ -436,6 +448,10 @@ class Plant {
   const PlantRestarts& restarts() const;
   /// The integrator's work since the run started (steps, Newton iterations, evaluations).
   PlantIntegratorStats integratorStats() const;
+  /// Diagnostics: the Jacobian of the dynamics d(ydot)/dy at the current state, y = Simbody's
+  /// (q with the base's quaternion first, then u): the plant's own (PlantConfig::Jacobian::kPlant)
+  /// or, with `finite_difference`, central differences of the full dynamics.
+  Eigen::MatrixXd dynamicsJacobian(bool finite_difference) const;
   /// The stabilizer's last computation (running false when it is off or not yet started).
   PlantStabilizerReading stabilizer() const;
   /// Indices of the foot bodies, one per force sensor (same order).
