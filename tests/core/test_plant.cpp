@@ -316,8 +316,8 @@ TEST(Plant, RestartGivesTheSameSamplesAsANewPlant) {
 // The integrator's work sums and subtracts field by field (several runs of a benchmark; a run's
 // stretch from its start, Plant::integratorStats).
 TEST(PlantIntegratorStats, SumsAndSubtractsFieldByField) {
-  PlantIntegratorStats a{1, 2, 3, 4, 5, 6};
-  const PlantIntegratorStats b{10, 20, 30, 40, 50, 60};
+  PlantIntegratorStats a{1, 2, 3, 4, 5, 6, 7};
+  const PlantIntegratorStats b{10, 20, 30, 40, 50, 60, 70};
   a += b;
   EXPECT_EQ(a.steps, 11);
   EXPECT_EQ(a.attempts, 22);
@@ -325,6 +325,7 @@ TEST(PlantIntegratorStats, SumsAndSubtractsFieldByField) {
   EXPECT_EQ(a.convergence_failures, 44);
   EXPECT_EQ(a.realizations, 55);
   EXPECT_EQ(a.iterations, 66);
+  EXPECT_EQ(a.jacobians, 77);
   (a -= b) -= b;
   EXPECT_EQ(a.steps, -9);
   EXPECT_EQ(a.attempts, -18);
@@ -332,6 +333,7 @@ TEST(PlantIntegratorStats, SumsAndSubtractsFieldByField) {
   EXPECT_EQ(a.convergence_failures, -36);
   EXPECT_EQ(a.realizations, -45);
   EXPECT_EQ(a.iterations, -54);
+  EXPECT_EQ(a.jacobians, -63);
 }
 
 TEST(Plant, LogWrittenAndReadBackGivesTheSameSamples) {
