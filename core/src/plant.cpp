@@ -1518,7 +1518,7 @@ void Plant::Impl::advance() {
   stepTo(t_next);
   retried_step = false;
   if (stab.running) stabilize(integ->getState());
-  // A restart (order 1, a new finite-difference Jacobian: 87 evaluations of the dynamics) only
+  // A restart (order 1, a new Jacobian: the plant's, or 87 evaluations of the dynamics) only
   // for a force jump; a joint's small stick/slip jump is left to the error control (with friction
   // on every joint, restarting on each came every 1.7 periods and cost 2/3 of the plant's time).
   bool small_jump = false;

@@ -298,8 +298,9 @@ struct PlantStabilizerReading {
   Eigen::Vector2d shift = Eigen::Vector2d::Zero();        ///< the root shift
 };
 
-/// The implicit integrator's restarts (order 1, a new finite-difference Jacobian: about 90
-/// evaluations of the dynamics each) since the settling ended, by cause, and the stick/slip
+/// The implicit integrator's restarts (order 1, a new Jacobian: the plant's, about 14 evaluations'
+/// worth, or with PlantConfig::Jacobian::kFiniteDifference about 90 evaluations of the dynamics)
+/// since the settling ended, by cause, and the stick/slip
 /// transitions left to its error control (a force jump below the tolerance; PlantContact, the
 /// joints' JointFriction).
 struct PlantRestarts {
@@ -312,9 +313,10 @@ struct PlantRestarts {
 };
 
 /// The integrator's work since the run started (the end of the settling or the last
-/// Plant::restart; Simbody's integrator statistics): what the plant's speed is made of. The
-/// dynamics cost about the same per evaluation; a restart adds a finite-difference Jacobian (one
-/// evaluation per state variable) and the implicit integrator refreshes it every 50 steps.
+/// Plant::restart; CPodes' statistics): what the plant's speed is made of. The dynamics cost about
+/// the same per evaluation; a restart adds a Jacobian (the plant's, or a finite-difference one of
+/// one evaluation per state variable), and the implicit integrator refreshes it every 50 steps and
+/// after a Newton failure.
 struct PlantIntegratorStats {
   long steps = 0;                 ///< steps taken
   long attempts = 0;              ///< steps attempted (taken plus failed)
