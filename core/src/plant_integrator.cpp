@@ -91,7 +91,6 @@ class CPodesDriver final : public PlantIntegrator, private SimTK::CPodesSystem {
     quaternions_only_ = advanced_.getNMultipliers() == 0 &&
                         advanced_.getNQErr() == static_cast<int>(quaternions_.size());
     y_.resize(ny_);
-    ydot_.resize(ny_);
     yp_.resize(ny_);
     realizeDerivatives();
     double abs_tol = 0.1 * accuracy_;
@@ -278,7 +277,7 @@ class CPodesDriver final : public PlantIntegrator, private SimTK::CPodesSystem {
   bool quaternions_only_ = false;
   mutable SimTK::State advanced_;
   int ny_ = 0;
-  SimTK::Vector y_, ydot_, yp_;
+  SimTK::Vector y_, yp_;  ///< CPodes' output state and (ignored) derivative
   mutable PlantIntegratorStats stats_;
   Counts base_;
 };
