@@ -278,7 +278,7 @@ struct Plant::Impl {
     Eigen::Matrix<double, 3, Eigen::Dynamic> Jp, dJ;
     Eigen::VectorXd gx, sx;
     SimTK::Matrix JF, G_sim;
-    SimTK::Vector in_u, out_u, in_q, out_q;
+    SimTK::Vector in_u, out_u, out_q;
     Eigen::LDLT<Eigen::MatrixXd> S_ldlt;
   };
   mutable JacobianScratch jac;
@@ -430,7 +430,6 @@ struct Plant::Impl {
     jac.S.setZero(m, m);
     jac.in_u.resize(nu);
     jac.out_u.resize(nu);
-    jac.in_q.resize(nq);
     jac.out_q.resize(nq);
   }
 
@@ -481,15 +480,15 @@ struct Plant::Impl {
       Eigen::Matrix3d dp, dv;
       for (const Foot& foot : feet) {
         const SimTK::MobilizedBody& mb = sb.bodies[foot.body];
-        bool touching = false;
-        for (const FootPoint& fp : foot.points)
-          touching = touching || mb.findStationLocationInGround(s, fp.p_B)[2] < 0.0;
-        if (!touching) continue;
-        sb.matter.calcFrameJacobian(s, mb.getMobilizedBodyIndex(), SimTK::Vec3(0), jac.JF);
         const SimTK::Vec3 o = mb.getBodyOriginLocation(s);
+        bool have_frame_jacobian = false;  // formed for the foot's first point under the floor
         for (const FootPoint& fp : foot.points) {
           const SimTK::Vec3 p = mb.findStationLocationInGround(s, fp.p_B);
           if (p[2] >= 0.0) continue;
+          if (!have_frame_jacobian) {
+            sb.matter.calcFrameJacobian(s, mb.getMobilizedBodyIndex(), SimTK::Vec3(0), jac.JF);
+            have_frame_jacobian = true;
+          }
           const SimTK::Vec3 v = mb.findStationVelocityInGround(s, fp.p_B);
           pointForceDerivatives(fp, p, v, &dp, &dv);
           const SimTK::Vec3 r = p - o;
@@ -523,10 +522,9 @@ struct Plant::Impl {
     // d udot / du = P D.
     for (int j = 0; j < nu; ++j) {
       if (D.col(j).isZero(0.0)) continue;
-      auto col = Jm.block(nq, nq + j, nu, 1);
-      jac.PK.col(0) = D.col(j);
-      constrainedMInv(s, jac.PK.col(0));
-      col = jac.PK.col(0);
+      auto col = Jm.col(nq + j).segment(nq, nu);
+      col = D.col(j);
+      constrainedMInv(s, col);
     }
     // d udot / dq = (P K) N^-1, row by row.
     for (int j = 0; j < nu; ++j) {
