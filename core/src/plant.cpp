@@ -274,11 +274,10 @@ struct Plant::Impl {
   /// Scratch of stiffJacobian (sized by build()): the generalized forces' derivatives with
   /// respect to the displacements and the speeds (nu x nu), a foot's frame Jacobian, a point's.
   struct JacobianScratch {
-    Eigen::MatrixXd K, D, PK, G, W, S;
+    Eigen::MatrixXd K, D, P, PK, G, W, SW, S;
     Eigen::Matrix<double, 3, Eigen::Dynamic> Jp, dJ;
-    Eigen::VectorXd gx, sx;
-    SimTK::Matrix JF, G_sim;
-    SimTK::Vector in_u, out_u, out_q;
+    SimTK::Matrix JF, G_sim, MInv_sim;
+    SimTK::Vector in_u, out_q;
     Eigen::LDLT<Eigen::MatrixXd> S_ldlt;
   };
   mutable JacobianScratch jac;
@@ -420,30 +419,17 @@ struct Plant::Impl {
     const int nu = s.getNU(), nq = s.getNQ(), m = s.getNMultipliers();
     jac.K.setZero(nu, nu);
     jac.D.setZero(nu, nu);
+    jac.P.setZero(nu, nu);
     jac.PK.setZero(nu, nu);
     jac.Jp.setZero(3, nu);
     jac.dJ.setZero(3, nu);
-    jac.gx.setZero(m);
-    jac.sx.setZero(m);
     jac.G.setZero(m, nu);
     jac.W.setZero(nu, m);
+    jac.SW.setZero(m, nu);
     jac.S.setZero(m, m);
+    jac.MInv_sim.resize(nu, nu);
     jac.in_u.resize(nu);
-    jac.out_u.resize(nu);
     jac.out_q.resize(nq);
-  }
-
-  // x := P x, P the map from generalized force to acceleration under the constraints,
-  // M^-1 - M^-1 G^T (G M^-1 G^T)^-1 G M^-1 (W = M^-1 G^T and S = G W already formed).
-  void constrainedMInv(const SimTK::State& s, Eigen::Ref<Eigen::VectorXd> x) const {
-    const int nu = static_cast<int>(x.size());
-    for (int i = 0; i < nu; ++i) jac.in_u[i] = x[i];
-    sb.matter.multiplyByMInv(s, jac.in_u, jac.out_u);
-    for (int i = 0; i < nu; ++i) x[i] = jac.out_u[i];
-    if (jac.G.rows() == 0) return;
-    jac.gx.noalias() = jac.G * x;
-    jac.sx = jac.S_ldlt.solve(jac.gx);
-    x.noalias() -= jac.W * jac.sx;
   }
 
   // The Jacobian of ydot (y = q, u, z) from the stiff terms, for the implicit integrator's Newton
@@ -506,31 +492,26 @@ struct Plant::Impl {
         }
       }
     }
-    const int m = static_cast<int>(jac.G.rows());
-    if (m > 0) {
+    // P = M^-1 - W S^-1 W^T, W = M^-1 G^T, S = G W: formed once (Simbody's O(n^2) M^-1), then
+    // applied to D and K as dense products.
+    sb.matter.calcMInv(s, jac.MInv_sim);
+    for (int j = 0; j < nu; ++j)
+      for (int i = 0; i < nu; ++i) jac.P(i, j) = jac.MInv_sim(i, j);
+    if (jac.G.rows() > 0) {
       sb.matter.calcG(s, jac.G_sim);
-      for (int i = 0; i < m; ++i)
+      for (int i = 0; i < jac.G.rows(); ++i)
         for (int j = 0; j < nu; ++j) jac.G(i, j) = jac.G_sim(i, j);
-      for (int i = 0; i < m; ++i) {
-        for (int j = 0; j < nu; ++j) jac.in_u[j] = jac.G(i, j);
-        sb.matter.multiplyByMInv(s, jac.in_u, jac.out_u);
-        for (int j = 0; j < nu; ++j) jac.W(j, i) = jac.out_u[j];
-      }
+      jac.W.noalias() = jac.P * jac.G.transpose();
       jac.S.noalias() = jac.G * jac.W;
       jac.S_ldlt.compute(jac.S);
+      jac.SW = jac.W.transpose();
+      jac.S_ldlt.solveInPlace(jac.SW);
+      jac.P.noalias() -= jac.W * jac.SW;
     }
     // d udot / du = P D.
-    for (int j = 0; j < nu; ++j) {
-      if (D.col(j).isZero(0.0)) continue;
-      auto col = Jm.col(nq + j).segment(nq, nu);
-      col = D.col(j);
-      constrainedMInv(s, col);
-    }
+    Jm.block(nq, nq, nu, nu).noalias() = jac.P * D;
     // d udot / dq = (P K) N^-1, row by row.
-    for (int j = 0; j < nu; ++j) {
-      jac.PK.col(j) = K.col(j);
-      if (!K.col(j).isZero(0.0)) constrainedMInv(s, jac.PK.col(j));
-    }
+    jac.PK.noalias() = jac.P * K;
     for (int i = 0; i < nu; ++i) {
       if (jac.PK.row(i).isZero(0.0)) continue;
       for (int j = 0; j < nu; ++j) jac.in_u[j] = jac.PK(i, j);
@@ -752,6 +733,9 @@ void Plant::Impl::build() {
   if (!(c.accuracy > 0.0))
     throw std::invalid_argument("PlantConfig: accuracy must be > 0, got " +
                                 std::to_string(c.accuracy));
+  if (!(c.max_step >= 0.0))
+    throw std::invalid_argument("PlantConfig: max_step must be >= 0 s (0 = auto), got " +
+                                std::to_string(c.max_step));
   period = 1.0 / c.rate;
   noise = c.noise.figures();
   compliant = c.feet == PlantConfig::Feet::kCompliant;
@@ -1100,11 +1084,13 @@ void Plant::Impl::build() {
       c.jacobian == PlantConfig::Jacobian::kPlant) {
     sizeJacobianScratch(state);
     integ = detail::makeCPodesDriver(
-        sb.system, c.accuracy, period, c.period_mean_sensors,
+        sb.system, c.accuracy, c.max_step > 0.0 ? std::min(c.max_step, period) : 0.5 * period,
+        c.period_mean_sensors,
         [this](const SimTK::State& s, double* J, int ld, int ny) { stiffJacobian(s, J, ld, ny); },
         robot.floating_base ? std::vector<int>{sb.base_q} : std::vector<int>{});
   } else {
-    integ = detail::makeSimbodyIntegrator(sb.system, c.integrator, c.accuracy, period,
+    integ = detail::makeSimbodyIntegrator(sb.system, c.integrator, c.accuracy,
+                                          c.max_step > 0.0 ? std::min(c.max_step, period) : period,
                                           c.period_mean_sensors);
   }
   integ->initialize(state);

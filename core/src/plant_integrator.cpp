@@ -142,17 +142,18 @@ class CPodesDriver final : public PlantIntegrator, private SimTK::CPodesSystem {
 
  private:
   struct Counts {
-    long steps = 0, error_failures = 0, iterations = 0, convergence_failures = 0;
+    long steps = 0, error_failures = 0, iterations = 0, convergence_failures = 0, setups = 0;
   };
 
   Counts accumulated() const {
     return Counts{stats_.steps, stats_.error_failures, stats_.iterations,
-                  stats_.convergence_failures};
+                  stats_.convergence_failures, stats_.setups};
   }
 
   void readCounts() {
-    int steps = 0, etf = 0, iters = 0, cfails = 0;
+    int steps = 0, etf = 0, iters = 0, cfails = 0, setups = 0;
     cpodes_.getNumSteps(&steps);
+    cpodes_.getNumLinSolvSetups(&setups);
     cpodes_.getNumErrTestFails(&etf);
     cpodes_.getNumNonlinSolvIters(&iters);
     cpodes_.getNumNonlinSolvConvFails(&cfails);
@@ -160,6 +161,7 @@ class CPodesDriver final : public PlantIntegrator, private SimTK::CPodesSystem {
     stats_.error_failures = base_.error_failures + etf;
     stats_.iterations = base_.iterations + iters;
     stats_.convergence_failures = base_.convergence_failures + cfails;
+    stats_.setups = base_.setups + setups;
     stats_.attempts = stats_.steps + stats_.error_failures + stats_.convergence_failures;
   }
 

@@ -68,8 +68,12 @@ void BM_PlantTrials(benchmark::State& state) {
   proprio::PlantConfig config;
   config.settle_time = 0.5;
   config.noise = proprio::NoiseConfig::realistic();
-  config.contact.sole_modulus = state.range(0) >= 1 ? proprio::PlantContact::kRubberModulus : 0.0;
-  config.period_mean_sensors = state.range(0) == 2;
+  const int soles = static_cast<int>(state.range(0));
+  config.contact.sole_modulus = soles == 1 || soles == 2 ? proprio::PlantContact::kRubberModulus : 0.0;
+  config.period_mean_sensors = soles == 2;
+  if (soles == 3)  // single_vs_multi.yaml's joints: friction on every one
+    for (const proprio::Joint& j : robot.joints)
+      if (j.coordinate >= 0) config.joint_friction[j.name] = {0.1, 0.05, 0.15};
   config.jacobian = state.range(1) == 1 ? proprio::PlantConfig::Jacobian::kPlant
                                         : proprio::PlantConfig::Jacobian::kFiniteDifference;
   const char* links[] = {"r_elbow_link", "l_wrist_pitch_link", "r_shoulder_roll_link"};
@@ -128,6 +132,7 @@ void BM_PlantTrials(benchmark::State& state) {
   state.counters["iterations_per_period"] = sum.iterations / periods;
   state.counters["realizations_per_period"] = sum.realizations / periods;
   state.counters["jacobians_per_period"] = sum.jacobians / periods;
+  state.counters["setups_per_period"] = sum.setups / periods;
   const char* phases[] = {"real_first50ms", "real_quiet", "real_ramp", "real_hold"};
   for (int i = 0; i < 4; ++i)
     state.counters[phases[i]] = phase_periods[i] > 0 ? phase_real[i] / phase_periods[i] : 0;
@@ -138,7 +143,7 @@ void BM_PlantTrials(benchmark::State& state) {
   state.counters["foot_absorbed"] = static_cast<double>(restarts.foot_absorbed);
 }
 BENCHMARK(BM_PlantTrials)
-    ->ArgsProduct({{0, 1, 2}, {0, 1}})
+    ->ArgsProduct({{0, 1, 2, 3}, {0, 1}})
     ->Unit(benchmark::kSecond)
     ->Iterations(1);
 

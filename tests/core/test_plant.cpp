@@ -316,8 +316,8 @@ TEST(Plant, RestartGivesTheSameSamplesAsANewPlant) {
 // The integrator's work sums and subtracts field by field (several runs of a benchmark; a run's
 // stretch from its start, Plant::integratorStats).
 TEST(PlantIntegratorStats, SumsAndSubtractsFieldByField) {
-  PlantIntegratorStats a{1, 2, 3, 4, 5, 6, 7};
-  const PlantIntegratorStats b{10, 20, 30, 40, 50, 60, 70};
+  PlantIntegratorStats a{1, 2, 3, 4, 5, 6, 7, 8};
+  const PlantIntegratorStats b{10, 20, 30, 40, 50, 60, 70, 80};
   a += b;
   EXPECT_EQ(a.steps, 11);
   EXPECT_EQ(a.attempts, 22);
@@ -326,6 +326,7 @@ TEST(PlantIntegratorStats, SumsAndSubtractsFieldByField) {
   EXPECT_EQ(a.realizations, 55);
   EXPECT_EQ(a.iterations, 66);
   EXPECT_EQ(a.jacobians, 77);
+  EXPECT_EQ(a.setups, 88);
   (a -= b) -= b;
   EXPECT_EQ(a.steps, -9);
   EXPECT_EQ(a.attempts, -18);
@@ -334,6 +335,7 @@ TEST(PlantIntegratorStats, SumsAndSubtractsFieldByField) {
   EXPECT_EQ(a.realizations, -45);
   EXPECT_EQ(a.iterations, -54);
   EXPECT_EQ(a.jacobians, -63);
+  EXPECT_EQ(a.setups, -72);
 }
 
 TEST(Plant, LogWrittenAndReadBackGivesTheSameSamples) {

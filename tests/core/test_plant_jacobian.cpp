@@ -1,9 +1,10 @@
 // The plant's own Jacobian of the dynamics (PlantConfig::Jacobian::kPlant) against central
 // differences of the full dynamics, and runs with it against runs with CPodes' finite-difference
-// Jacobian: the same trajectory within the integrator's accuracy, for a fraction of the work.
+// Jacobian: as accurate against a reference run at a tighter tolerance, for a fraction of the work.
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <string>
 #include <vector>
@@ -93,33 +94,57 @@ TEST(PlantJacobian, StiffTermsMatchTheFiniteDifferences) {
   }
 }
 
-// The Newton iterations converge to the same tolerance with either Jacobian: the trajectories
-// agree within the integrator's accuracy, and the plant's Jacobian takes a fraction of the
-// evaluations of the dynamics (each finite-difference Jacobian costs one per state variable).
-TEST(PlantJacobian, SameTrajectoryWithinTheAccuracyForLessWork) {
+// The Newton iterations converge to the same tolerance with either Jacobian: against a reference
+// run at a hundredth of the tolerance (Simbody's integrator, finite differences), the plant's
+// trajectory is as accurate as the finite-difference one, and the plant's Jacobian takes a
+// fraction of the evaluations of the dynamics (each finite-difference Jacobian costs one per state
+// variable). Two runs at the same tolerance differ by their errors, which a stiff sole turns into
+// force spikes of a few percent where a point lands a step earlier or later; the reference
+// separates those from a Jacobian that would cost accuracy.
+TEST(PlantJacobian, AsAccurateAsFiniteDifferencesForLessWork) {
+  struct Error {
+    double dq = 0, dfz = 0, sq = 0;  // largest joint error, largest and squared sum of Fz errors
+    long n = 0;
+    double rms() const { return std::sqrt(sq / std::max(n, 1L)); }
+  };
+  auto compare = [](const SensorFrame& ref, const SensorFrame& x, Error* e) {
+    e->dq = std::max(e->dq, (ref.q - x.q).cwiseAbs().maxCoeff());
+    for (size_t k = 0; k < ref.wrenches.size(); ++k) {
+      const double d = ref.wrenches[k].f_S.z() - x.wrenches[k].f_S.z();
+      e->dfz = std::max(e->dfz, std::abs(d));
+      e->sq += d * d;
+      ++e->n;
+    }
+  };
   for (const Case& c : cases(0.1)) {
+    PlantConfig fine = pushed(c, PlantConfig::Jacobian::kFiniteDifference);
+    fine.accuracy = 1e-5;
+    Plant ref(*c.robot, fine);
     Plant fd(*c.robot, pushed(c, PlantConfig::Jacobian::kFiniteDifference));
     Plant own(*c.robot, pushed(c, PlantConfig::Jacobian::kPlant));
-    SensorFrame a, b;
-    TruthFrame ta, tb;
-    double dq = 0, dfz = 0, fz = 0;
-    while (fd.time() < 1.0) {
-      fd.step(&a, &ta);
-      own.step(&b, &tb);
-      dq = std::max(dq, (a.q - b.q).cwiseAbs().maxCoeff());
-      for (size_t k = 0; k < a.wrenches.size(); ++k) {
-        dfz = std::max(dfz, std::abs(a.wrenches[k].f_S.z() - b.wrenches[k].f_S.z()));
-        fz = std::max(fz, std::abs(a.wrenches[k].f_S.z()));
-      }
+    SensorFrame r, a, b;
+    Error ea, eb;
+    double fz = 0;
+    while (ref.time() < 1.0) {
+      ref.step(&r, nullptr);
+      fd.step(&a, nullptr);
+      own.step(&b, nullptr);
+      compare(r, a, &ea);
+      compare(r, b, &eb);
+      for (const auto& w : r.wrenches) fz = std::max(fz, std::abs(w.f_S.z()));
     }
     const PlantIntegratorStats x = fd.integratorStats(), y = own.integratorStats();
     std::printf(
-        "%s: |dq| %.2e rad, |dFz| %.3f N of %.0f N; finite differences: steps %ld, iterations %ld, "
-        "evaluations %ld; plant: steps %ld, iterations %ld, evaluations %ld, Jacobians %ld\n",
-        c.name, dq, dfz, fz, x.steps, x.iterations, x.realizations, y.steps, y.iterations,
-        y.realizations, y.jacobians);
-    EXPECT_LT(dq, 1e-3) << c.name;
-    EXPECT_LT(dfz, 0.01 * fz) << c.name;
+        "%s: against the reference, finite differences |dq| %.2e rad, Fz %.3f N rms, %.3f N max; "
+        "plant |dq| %.2e rad, Fz %.3f N rms, %.3f N max (of %.0f N); evaluations %ld / %ld, "
+        "steps %ld / %ld, plant Jacobians %ld\n",
+        c.name, ea.dq, ea.rms(), ea.dfz, eb.dq, eb.rms(), eb.dfz, fz, x.realizations,
+        y.realizations, x.steps, y.steps, y.jacobians);
+    // As accurate: within twice the finite-difference run's errors, or where both are that close
+    // within 1e-5 rad, an rms of 0.1 % of the load and a largest error of 1 % of it.
+    EXPECT_LT(eb.dq, std::max(2.0 * ea.dq, 1e-5)) << c.name;
+    EXPECT_LT(eb.rms(), std::max(2.0 * ea.rms(), 1e-3 * fz)) << c.name;
+    EXPECT_LT(eb.dfz, std::max(2.0 * ea.dfz, 0.01 * fz)) << c.name;
     EXPECT_EQ(x.jacobians, 0) << c.name;
     EXPECT_GT(y.jacobians, 0) << c.name;
     EXPECT_LT(y.realizations, 0.6 * x.realizations) << c.name;

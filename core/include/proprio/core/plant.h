@@ -327,6 +327,10 @@ struct PlantIntegratorStats {
   /// The plant's own Jacobians of the dynamics (PlantConfig::Jacobian::kPlant; CPodes'
   /// finite-difference ones are counted in `realizations`, one per state variable each).
   long jacobians = 0;
+  /// LU factorizations of the Newton matrix I - gamma J (the plant's CPodes driver only; Simbody's
+  /// integrators report 0): one whenever the step size or order changes gamma by more than 30 %,
+  /// every 20 steps, and with each new Jacobian.
+  long setups = 0;
 
   /// Field by field: the work of several runs (`+=`), of a stretch of one (`-=` its start).
   PlantIntegratorStats& operator+=(const PlantIntegratorStats& o) {
@@ -337,6 +341,7 @@ struct PlantIntegratorStats {
     realizations += o.realizations;
     iterations += o.iterations;
     jacobians += o.jacobians;
+    setups += o.setups;
     return *this;
   }
   PlantIntegratorStats& operator-=(const PlantIntegratorStats& o) {
@@ -347,6 +352,7 @@ struct PlantIntegratorStats {
     realizations -= o.realizations;
     iterations -= o.iterations;
     jacobians -= o.jacobians;
+    setups -= o.setups;
     return *this;
   }
 };
@@ -392,6 +398,13 @@ struct PlantConfig {
   enum class Jacobian { kFiniteDifference, kPlant };
   Jacobian jacobian = Jacobian::kPlant;
   double accuracy = 1e-3;  ///< the integrator's relative error tolerance
+  /// The integrator's largest internal step, s (at most a control period); 0 = auto: half a
+  /// control period with Jacobian::kPlant, a whole one otherwise. With kPlant the half period
+  /// makes the steps tile the period when the error control would take longer ones, so the last
+  /// step before each control instant is not cut short: the Newton matrix keeps its step size and
+  /// is refactorized about half as often (rubber soles 1.23 to 0.71 LU factorizations per period,
+  /// joint friction 1.00 to 0.43; BM_PlantTrials), for a few more steps (docs/plant.md).
+  double max_step = 0.0;
   /// Period-mean sensors: the force/torque sensors, the motor torque readings and the
   /// accelerometer report their mean over the control period that ends at the sample, as an
   /// oversampling sensor with a boxcar decimation filter or a delta-velocity IMU delivers; noise
