@@ -69,7 +69,8 @@ void BM_PlantTrials(benchmark::State& state) {
   config.settle_time = 0.5;
   config.noise = proprio::NoiseConfig::realistic();
   const int soles = static_cast<int>(state.range(0));
-  config.contact.sole_modulus = soles == 1 || soles == 2 ? proprio::PlantContact::kRubberModulus : 0.0;
+  config.contact.sole_modulus =
+      soles == 1 || soles == 2 ? proprio::PlantContact::kRubberModulus : 0.0;
   config.period_mean_sensors = soles == 2;
   if (soles == 3)  // single_vs_multi.yaml's joints: friction on every one
     for (const proprio::Joint& j : robot.joints)
