@@ -9,11 +9,13 @@ target_include_directories(proprio_core
 target_compile_options(proprio_core PRIVATE ${PROPRIO_WARNINGS})
 set_source_files_properties(src/urdf_loader.cpp PROPERTIES COMPILE_OPTIONS
                             "${PROPRIO_SANITIZE_REGEX_FLAGS}")
+# CPodes' vector loops give Simbody's bits only as separate multiplies and adds.
+set_source_files_properties(src/cpodes_vector_ops.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 # tinyxml (a dependency of liburdfdom-dev) gives the URDF loader line numbers for its errors.
 target_link_libraries(proprio_core
   PUBLIC Eigen3::Eigen
   PRIVATE ${Simbody_LIBRARIES} fcl assimp::assimp ${urdfdom_LIBRARIES} Qhull::qhullcpp
-          Qhull::qhull_r tinyxml nlohmann_json::nlohmann_json Threads::Threads)
+          Qhull::qhull_r tinyxml nlohmann_json::nlohmann_json Threads::Threads ${CMAKE_DL_LIBS})
 install(TARGETS proprio_core EXPORT proprioTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})

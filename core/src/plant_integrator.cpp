@@ -5,6 +5,8 @@
 #include <string>
 #include <utility>
 
+#include "cpodes_layout.h"
+
 namespace proprio::detail {
 
 namespace {
@@ -52,24 +54,8 @@ class SimbodyIntegrator final : public PlantIntegrator {
   std::unique_ptr<SimTK::Integrator> integ_;
 };
 
-// The layouts CPodes' dense Jacobian callback hands over (Simbody 3.7's bundled SUNDIALS CPODES:
-// sundials_direct.h's DlsMat, nvector_SimTK.h's N_Vector content). They are checked on every
-// call against the sizes the driver knows.
-struct DlsMatView {
-  int type, M, N, ldim, mu, ml, s_mu;
-  double* data;
-  int ldata;
-  double** cols;
-};
-struct NVectorView {
-  void* content;
-  void* ops;
-};
-struct NVectorContentView {
-  bool treat_as_const, own_vector;
-  SimTK::Vector* data;
-};
-
+// CPodes' dense Jacobian callback hands over a DlsMat and N_Vectors (cpodes_layout.h); they are
+// checked on every call against the sizes the driver knows.
 class CPodesDriver final : public PlantIntegrator, private SimTK::CPodesSystem {
  public:
   CPodesDriver(const SimTK::MultibodySystem& system, double accuracy, double max_step,

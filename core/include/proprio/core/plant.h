@@ -489,4 +489,34 @@ class Plant {
   std::unique_ptr<Impl> impl_;
 };
 
+namespace detail {
+
+/// Whether CPodes' vector arithmetic on Simbody's vectors (N_VLinearSum, N_VScale, N_VAbs) runs as
+/// proprio's raw loops in this process (core/src/ cpodes_vector_ops.cpp: libproprio_core's
+/// definitions come before libSimTKmath's in the link order, and the loops are on). The results are
+/// the same bits either way; off, the plant is slower (N_VLinearSum alone was 14% of a dynamic
+/// sweep's instructions).
+bool fastCPodesVectorOps();
+/// Switches the loops off or back on for the whole process (for tests comparing trajectories);
+/// PROPRIO_CPODES_FAST_VECTOR_OPS=0 in the environment starts the process with them off.
+void setFastCPodesVectorOps(bool on);
+
+/// checkCPodesVectorOps's findings.
+struct CPodesVectorOpsCheck {
+  bool cpodes_vectors = false;  ///< CPodes handed its Jacobian callback its vectors
+  int compared = 0;             ///< operations on CPodes' vectors compared
+  int fast = 0;                 ///< of which the fast loops took
+  int identical = 0;            ///< of which the next definition, the table and the loop agreed
+  int forward_cases = 0;        ///< vectors the loops must refuse
+  int forwarded = 0;            ///< of which the loops refused
+  int forward_identical = 0;    ///< of which the forwarded result was the library's
+};
+/// Runs CPodes on a small linear system and compares, on the vectors it hands its Jacobian
+/// callback, every fast loop's result with Simbody's own (the next definition of the entry point
+/// and the ops table's function) to the bit; then checks that the loops refuse strided,
+/// mis-sized, partly overlapping and foreign vectors.
+CPodesVectorOpsCheck checkCPodesVectorOps();
+
+}  // namespace detail
+
 }  // namespace proprio
