@@ -76,7 +76,10 @@ struct Resolved {
   std::atomic<bool> enabled{true};
 
   Resolved() {
-    simtk = static_cast<const NVectorOpsView*>(dlsym(RTLD_DEFAULT, "_ZN18N_Vector_Ops_SimTK3OpsE"));
+    // The global scope, or (libproprio_core opened with RTLD_LOCAL) the objects after this one.
+    constexpr char kOps[] = "_ZN18N_Vector_Ops_SimTK3OpsE";
+    void* ops = dlsym(RTLD_DEFAULT, kOps);
+    simtk = static_cast<const NVectorOpsView*>(ops != nullptr ? ops : dlsym(RTLD_NEXT, kOps));
     next(&linear_sum, "N_VLinearSum", simtk ? simtk->linear_sum : nullptr);
     next(&scale, "N_VScale", simtk ? simtk->scale : nullptr);
     next(&abs, "N_VAbs", simtk ? simtk->abs : nullptr);
