@@ -4,7 +4,8 @@
 //  - BM_SweepStaticPairMulti: two contacts, the multi-contact estimator with Ceres (goal 1,000/s).
 //  - BM_SweepDynamic: plant runs with one contact, the robust observer, one posture; rtf_per_cpu =
 //    trial time (settle to the end of the hold) per CPU second (goal 15), plant_rtf_per_cpu = the
-//    time the plant actually simulated per CPU second (one settling per job and named posture).
+//    time the plant actually simulated per CPU second (one settling per job and named posture),
+//    plant_own_rtf = the same per CPU second spent inside the plants (without the estimators).
 //  - BM_SweepDynamicSink, BM_SweepDynamicRubber: the same on the 1 mm sink and on rubber soles
 //    (dynamic.soles), whatever the plant's default.
 //  - BM_SweepDynamicFriction: single_vs_multi.yaml's plant (friction on every joint, realistic
@@ -78,6 +79,7 @@ void reportDynamic(benchmark::State& state, const proprio::SweepResult& r, doubl
   state.counters["rtf_check"] = r.cpu_seconds > 0 ? r.trials_done * per_trial / r.cpu_seconds : 0;
   state.counters["plant_s"] = r.plant_seconds;
   state.counters["plant_rtf_per_cpu"] = r.plant_realtime_factor;
+  state.counters["plant_own_rtf"] = r.plant_own_realtime_factor;
 }
 
 // soles: "" (the plant's default), "sink" or "rubber".

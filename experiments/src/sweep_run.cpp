@@ -323,6 +323,13 @@ class World {
   }
 };
 
+/// This thread's CPU time, s.
+double threadCpuSeconds() {
+  timespec ts;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
 // ------------------------------------------------------------------------------------------------
 // One worker: draws trials, makes their sensor frames (static) or runs the plant (dynamic), feeds
 // every estimator and scores it.
@@ -438,6 +445,9 @@ class Worker {
 
   /// Seconds the plants simulated (the settling of each new plant, then every trial's run).
   double simulated() const { return simulated_; }
+  /// This worker's CPU seconds inside the plants (construction with its settling, restarts,
+  /// steps): what the plants cost without the estimators, the scoring and the output.
+  double plantCpu() const { return plant_cpu_; }
 
   int countOf(int k) const {
     double cum = 0.0;
@@ -757,6 +767,7 @@ class Worker {
     // plant: Plant::restart); a random posture settles a plant of its own.
     std::unique_ptr<Plant> own;
     Plant* plant_ptr = nullptr;
+    const double plant_c0 = threadCpuSeconds();
     if (t.posture != "random") {
       if (auto it = plants_.find(t.posture); it != plants_.end()) {
         it->second->restart(pc.seed, pc.contacts);
@@ -771,6 +782,7 @@ class Worker {
         plant_ptr = plants_.emplace(t.posture, std::move(own)).first->second.get();
     }
     Plant& plant = *plant_ptr;
+    plant_cpu_ += threadCpuSeconds() - plant_c0;
     PlantMotion motion;
     motion.start(plant);
     for (auto& e : estimators_) e->reset();
@@ -780,7 +792,9 @@ class Worker {
     TruthFrame truth;
     double z0 = kNaN;
     for (int k = 0; k < n; ++k) {
+      const double step_c0 = threadCpuSeconds();
       plant.step(&frame, &truth);
+      plant_cpu_ += threadCpuSeconds() - step_c0;
       if (k == 0) z0 = truth.X_WB.translation().z();
       const bool scored = frame.t >= hold_start - 1e-9;
       if (scored) motion.sample(plant);
@@ -911,6 +925,7 @@ class Worker {
   static constexpr size_t kMaxPlants = 16;
   std::map<std::string, std::unique_ptr<Plant>> plants_;  ///< settled, by named posture
   double simulated_ = 0.0;
+  double plant_cpu_ = 0.0;
 };
 
 std::string hms(double s) {
@@ -922,12 +937,6 @@ std::string hms(double s) {
 }
 
 double cpuSeconds() { return static_cast<double>(std::clock()) / CLOCKS_PER_SEC; }
-
-double threadCpuSeconds() {
-  timespec ts;
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
-}
 
 }  // namespace
 
@@ -1123,9 +1132,14 @@ SweepResult runSweep(const Sweep& sweep, const SweepOptions& options) {
   if (sweep.mode == Sweep::Mode::kDynamic && result.cpu_seconds > 0)
     result.realtime_factor =
         done * (sweep.settle + sweep.quiet + sweep.ramp + sweep.hold) / result.cpu_seconds;
-  for (const auto& w : workers) result.plant_seconds += w->simulated();
+  for (const auto& w : workers) {
+    result.plant_seconds += w->simulated();
+    result.plant_cpu_seconds += w->plantCpu();
+  }
   if (result.cpu_seconds > 0)
     result.plant_realtime_factor = result.plant_seconds / result.cpu_seconds;
+  if (result.plant_cpu_seconds > 0)
+    result.plant_own_realtime_factor = result.plant_seconds / result.plant_cpu_seconds;
   result.worker_trials = worker_trials;
   result.worker_cpu_seconds = worker_cpu;
   result.summary =
@@ -1144,9 +1158,12 @@ SweepResult runSweep(const Sweep& sweep, const SweepOptions& options) {
     std::snprintf(buf, sizeof(buf),
                   "trials of %.2f s (settle to the end of the hold) at %.1fx real time per CPU "
                   "second; the plants simulated %.1f s at %.1fx (one settling per named posture "
-                  "and job)\n",
+                  "and job), %.1fx per CPU second spent in them (%.0f %% of the CPU)\n",
                   sweep.settle + sweep.quiet + sweep.ramp + sweep.hold, result.realtime_factor,
-                  result.plant_seconds, result.plant_realtime_factor);
+                  result.plant_seconds, result.plant_realtime_factor,
+                  result.plant_own_realtime_factor,
+                  result.cpu_seconds > 0 ? 100.0 * result.plant_cpu_seconds / result.cpu_seconds
+                                         : 0.0);
     speed += buf;
   }
   if (jobs > 1) {

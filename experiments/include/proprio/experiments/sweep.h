@@ -211,6 +211,11 @@ struct SweepResult {
   /// per CPU second.
   double plant_seconds = 0.0;
   double plant_realtime_factor = 0.0;
+  /// Dynamic mode: the workers' CPU seconds inside the plants (construction and settling,
+  /// restarts, steps; their threads' CPU clocks), and plant_seconds per those: the plants' own
+  /// speed, without the estimators, the scoring and the output.
+  double plant_cpu_seconds = 0.0;
+  double plant_own_realtime_factor = 0.0;
   /// Per worker thread: the trials it ran and its own CPU time (CLOCK_THREAD_CPUTIME_ID). With
   /// free cores each worker's CPU time is close to the wall time; one far below says it waited.
   std::vector<int> worker_trials;
