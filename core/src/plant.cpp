@@ -270,6 +270,7 @@ struct Plant::Impl {
   double foot_jump_tolerance = 0;
   PlantRestarts stats;
   PlantIntegratorStats integ_at_start;  ///< the integrator's statistics when the run started
+  PlantIntegratorStats settling_work;   ///< the integrator's work in the settling
   PlantIntegratorStats integratorTotals() const { return integ->totals(); }
   /// Scratch of stiffJacobian (sized by build()): the generalized forces' derivatives with
   /// respect to the displacements and the speeds (nu x nu), a foot's frame Jacobian, a point's.
@@ -1542,12 +1543,26 @@ void Plant::Impl::placeAndSettle() {
   settle_c_ang = 20.0 * m * 0.1;
   base_damping = n > 0;
   settling = true;
-  // Hold the base damped for the first 80 % of the settling time, then let it go.
+  // Hold the base damped for the first half of the settling time, then let it go.
   const long release = (n * 1) / 2;
   // The stabilizer starts when the base is released (the damping would carry its moments).
   stab.running = stab.on && n == 0;
+  // The joints' friction waits for the release: the joints come to rest under the PD and gravity
+  // alone, then each friction is anchored where its joint is, sticking and unloaded. With it from
+  // the start, the posture's sag under gravity broke the joints loose and they crept, stick and
+  // slip, through the whole damped half (friction on every joint: 1.5 times the settling's
+  // evaluations, 1.8 times its Jacobians; docs/plant.md, "The settling").
+  std::vector<FrictionJoint> held;
+  if (n > 0) std::swap(held, friction);
   for (long i = 0; i < n; ++i) {
-    if (i == release) stab.running = stab.on;
+    if (i == release) {
+      friction = std::move(held);
+      for (FrictionJoint& fj : friction) {
+        fj.anchor = integ->getState().getQ()[fj.q];
+        fj.slipping = false;
+      }
+      stab.running = stab.on;
+    }
     if (i == release && base_damping) {
       base_damping = false;
       SimTK::State& s = integ->updAdvancedState();
@@ -1558,6 +1573,7 @@ void Plant::Impl::placeAndSettle() {
   }
   base_damping = false;
   settling = false;
+  settling_work = integratorTotals();
   t_offset = static_cast<double>(period_index) * period;
   settled.t = integ->getState().getTime();
   settled.y = integ->getState().getY();
@@ -1767,6 +1783,7 @@ RobotState Plant::trueState() const {
 
 const std::vector<PlantGains::Gain>& Plant::gains() const { return impl_->gains; }
 const PlantRestarts& Plant::restarts() const { return impl_->stats; }
+const PlantIntegratorStats& Plant::settlingStats() const { return impl_->settling_work; }
 PlantIntegratorStats Plant::integratorStats() const {
   PlantIntegratorStats d = impl_->integratorTotals();
   d -= impl_->integ_at_start;

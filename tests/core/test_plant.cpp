@@ -313,6 +313,41 @@ TEST(Plant, RestartGivesTheSameSamplesAsANewPlant) {
   EXPECT_EQ(reused.config().contacts.size(), 1u);
 }
 
+// The joints' friction waits for the base's release: the joints come to rest under the PD and
+// gravity first, so the frictions start sticking and unloaded, instead of the posture's sag
+// breaking every joint loose to creep, stick and slip, through the damped half.
+TEST(Plant, JointFrictionWaitsForTheReleaseAndTheSettlingCostsLittleMore) {
+  PlantConfig config;
+  config.settle_time = 0.5;
+  config.posture = {
+      {"r_shoulder_pitch", -0.5}, {"l_shoulder_pitch", -0.5}, {"r_elbow", -0.5}, {"l_elbow", -0.5}};
+  const Plant plain(ownModel(), config);
+  for (const Joint& j : ownModel().joints)
+    if (j.type != JointType::kFixed) config.joint_friction[j.name] = JointFriction{0.1, 0.05, 0.15};
+  Plant rough(ownModel(), config);
+  const PlantIntegratorStats sa = plain.settlingStats(), sb = rough.settlingStats();
+  RecordProperty("evaluations_plain", static_cast<int>(sa.realizations));
+  RecordProperty("evaluations_friction", static_cast<int>(sb.realizations));
+  RecordProperty("jacobians_plain", static_cast<int>(sa.jacobians));
+  RecordProperty("jacobians_friction", static_cast<int>(sb.jacobians));
+  // At least a step and an evaluation per control period (100 in 0.5 s).
+  EXPECT_GE(sb.steps, 100);
+  EXPECT_GT(sb.realizations, sb.steps);
+  EXPECT_LT(sb.realizations, 1.6 * sa.realizations);
+  EXPECT_EQ(rough.integratorStats().steps, 0);
+  // Settled: the joints and the base nearly at rest.
+  const RobotState x = rough.trueState();
+  RecordProperty("max_joint_rate", sci(x.dq.cwiseAbs().maxCoeff()));
+  RecordProperty("base_speed", sci(x.v_WB.norm()));
+  EXPECT_LT(x.dq.cwiseAbs().maxCoeff(), 0.02);
+  EXPECT_LT(x.v_WB.norm(), 1e-2);
+  // A restart keeps the settling's work: it does not repeat it.
+  rough.run(0.1, nullptr, nullptr);
+  rough.restart(2, {});
+  EXPECT_EQ(rough.settlingStats().steps, sb.steps);
+  EXPECT_EQ(rough.settlingStats().realizations, sb.realizations);
+}
+
 // The integrator's work sums and subtracts field by field (several runs of a benchmark; a run's
 // stretch from its start, Plant::integratorStats).
 TEST(PlantIntegratorStats, SumsAndSubtractsFieldByField) {

@@ -11,7 +11,9 @@
 /// bodies; the centroid of a foot's contact points when it has none). With compliant feet the
 /// soles sink slightly into the floor at equilibrium (about PlantContact::sink).
 /// The posture is held by the PD controller during PlantConfig::settle_time; the settled state is t
-/// = 0, and external forces are defined on that clock.
+/// = 0, and external forces are defined on that clock. The joints' friction (JointFriction) acts
+/// from the base's release on (PlantConfig::settle_time): the joints first settle under the PD and
+/// gravity alone, then each friction starts sticking and unloaded where its joint came to rest.
 ///
 /// Foot bodies are the bodies that own the force/torque sensor frames. Only they touch the floor.
 /// External forces act from plant time 0 on (never during settling). A fixed-base robot (loaded
@@ -359,7 +361,9 @@ struct PlantConfig {
   Feet feet = Feet::kCompliant;
   std::map<std::string, double> posture;  ///< joint name -> rad (m); joints not named: 0
   /// s of settling before t = 0 (not reported): the PD holds the posture while the base is damped
-  /// toward rest (time constant 0.05 s) for the first 80 %, then released.
+  /// toward rest (time constant 0.05 s) for the first half, then released. The joints' friction
+  /// and the stabilizer act from the release on, each friction anchored where its joint came to
+  /// rest (sticking, unloaded).
   double settle_time = 2.0;
   std::map<std::string, JointFriction> joint_friction;  ///< by joint name
   std::vector<ExternalForce> contacts;
@@ -472,6 +476,9 @@ class Plant {
   const PlantRestarts& restarts() const;
   /// The integrator's work since the run started (steps, Newton iterations, evaluations).
   PlantIntegratorStats integratorStats() const;
+  /// The integrator's work in the settling at construction (Plant::restart does not repeat it, so
+  /// it stays): with integratorStats(), what a trial that settles a plant of its own costs.
+  const PlantIntegratorStats& settlingStats() const;
   /// Diagnostics: the Jacobian of the dynamics d(ydot)/dy at the current state, y = Simbody's
   /// (q with the base's quaternion first, then u): the plant's own (PlantConfig::Jacobian::kPlant)
   /// or, with `finite_difference`, central differences of the full dynamics.
