@@ -1155,15 +1155,14 @@ SweepResult runSweep(const Sweep& sweep, const SweepOptions& options) {
                 result.wall_seconds > 0 ? done / result.wall_seconds : 0.0);
   std::string speed = buf;
   if (sweep.mode == Sweep::Mode::kDynamic) {
-    std::snprintf(buf, sizeof(buf),
-                  "trials of %.2f s (settle to the end of the hold) at %.1fx real time per CPU "
-                  "second; the plants simulated %.1f s at %.1fx (one settling per named posture "
-                  "and job), %.1fx per CPU second spent in them (%.0f %% of the CPU)\n",
-                  sweep.settle + sweep.quiet + sweep.ramp + sweep.hold, result.realtime_factor,
-                  result.plant_seconds, result.plant_realtime_factor,
-                  result.plant_own_realtime_factor,
-                  result.cpu_seconds > 0 ? 100.0 * result.plant_cpu_seconds / result.cpu_seconds
-                                         : 0.0);
+    std::snprintf(
+        buf, sizeof(buf),
+        "trials of %.2f s (settle to the end of the hold) at %.1fx real time per CPU "
+        "second; the plants simulated %.1f s at %.1fx (one settling per named posture "
+        "and job), %.1fx per CPU second spent in them (%.0f %% of the CPU)\n",
+        sweep.settle + sweep.quiet + sweep.ramp + sweep.hold, result.realtime_factor,
+        result.plant_seconds, result.plant_realtime_factor, result.plant_own_realtime_factor,
+        result.cpu_seconds > 0 ? 100.0 * result.plant_cpu_seconds / result.cpu_seconds : 0.0);
     speed += buf;
   }
   if (jobs > 1) {
