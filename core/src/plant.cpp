@@ -1085,8 +1085,8 @@ void Plant::Impl::build() {
       c.jacobian == PlantConfig::Jacobian::kPlant) {
     sizeJacobianScratch(state);
     integ = detail::makeCPodesDriver(
-        sb.system, c.accuracy, c.max_step > 0.0 ? std::min(c.max_step, period) : 0.5 * period,
-        c.period_mean_sensors,
+        sb.system, c.accuracy, c.max_step > 0.0 ? std::min(c.max_step, period) : period,
+        c.max_step == 0.0, c.period_mean_sensors,
         [this](const SimTK::State& s, double* J, int ld, int ny) { stiffJacobian(s, J, ld, ny); },
         robot.floating_base ? std::vector<int>{sb.base_q} : std::vector<int>{});
   } else {

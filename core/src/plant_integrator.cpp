@@ -1,6 +1,7 @@
 #include "plant_integrator.h"
 
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -58,12 +59,13 @@ class SimbodyIntegrator final : public PlantIntegrator {
 // checked on every call against the sizes the driver knows.
 class CPodesDriver final : public PlantIntegrator, private SimTK::CPodesSystem {
  public:
-  CPodesDriver(const SimTK::MultibodySystem& system, double accuracy, double max_step,
+  CPodesDriver(const SimTK::MultibodySystem& system, double accuracy, double max_step, bool halve,
                bool every_step, PlantJacobian jacobian, std::vector<int> quaternions)
       : system_(system),
         cpodes_(SimTK::CPodes::ExplicitODE, SimTK::CPodes::BDF, SimTK::CPodes::Newton),
         accuracy_(accuracy),
         max_step_(max_step),
+        halve_(halve),
         every_step_(every_step),
         jacobian_(std::move(jacobian)),
         quaternions_(std::move(quaternions)) {}
@@ -87,9 +89,9 @@ class CPodesDriver final : public PlantIntegrator, private SimTK::CPodesSystem {
     if (jacobian_) cpodes_.dlsSetJacFn(reinterpret_cast<void*>(&jacobianCallback), this);
     cpodes_.setNonlinConvCoef(0.01);
     cpodes_.projDefine();
-    cpodes_.setMaxStep(max_step_);
     stats_ = PlantIntegratorStats{};
     base_ = Counts{};
+    startTiling();
   }
 
   void reinitialize() override {
@@ -99,10 +101,12 @@ class CPodesDriver final : public PlantIntegrator, private SimTK::CPodesSystem {
                    SimTK::CPodes::ScalarScalar, accuracy_, &abs_tol);
     // CPodes' own counters restart with it.
     base_ = accumulated();
+    startTiling();
   }
 
   void stepTo(double t) override {
     if (!(t > advanced_.getTime())) return;
+    if (halve_ && t != target_) nextPeriod(t);
     cpodes_.setStopTime(t);
     double t_ret = advanced_.getTime();
     int res = cpodes_.step(t, &t_ret, y_, yp_,
@@ -130,6 +134,50 @@ class CPodesDriver final : public PlantIntegrator, private SimTK::CPodesSystem {
   struct Counts {
     long steps = 0, error_failures = 0, iterations = 0, convergence_failures = 0, setups = 0;
   };
+
+  // The largest step, with `halve`: a whole period while one step spans it, half a period once a
+  // period takes two or more (the error control wants less than a period, so the stop at its end
+  // would cut the last step short and change the Newton matrix's step size; at half a period the
+  // steps tile it). After kProbe periods of exactly two steps at the cap (the error control
+  // would take longer ones) the whole period is allowed again for kProbeLength periods (CPodes
+  // lengthens its step only after several steps at one size), and kept if the last of them took
+  // one step. A restart starts over whole, so a run after Plant::restart steps as a new plant's.
+  static constexpr int kProbe = 20;
+  static constexpr int kProbeLength = 4;
+
+  void startTiling() {
+    target_ = std::numeric_limits<double>::quiet_NaN();
+    setCap(false);
+  }
+
+  void nextPeriod(double t) {
+    if (!std::isnan(target_)) {
+      const long steps = stats_.steps - period_steps_;
+      const bool clean = stats_.attempts - period_attempts_ == steps;
+      if (probing_ > 0) {
+        if (--probing_ == 0) setCap(steps >= 2);
+      } else if (!halved_) {
+        if (steps >= 2) setCap(true);
+      } else if (steps == 2 && clean) {
+        if (++tiled_ >= kProbe) {
+          setCap(false);
+          probing_ = kProbeLength;
+        }
+      } else {
+        tiled_ = 0;
+      }
+    }
+    target_ = t;
+    period_steps_ = stats_.steps;
+    period_attempts_ = stats_.attempts;
+  }
+
+  void setCap(bool halved) {
+    halved_ = halved;
+    tiled_ = 0;
+    probing_ = 0;
+    cpodes_.setMaxStep(halved ? 0.5 * max_step_ : max_step_);
+  }
 
   Counts accumulated() const {
     return Counts{stats_.steps, stats_.error_failures, stats_.iterations,
@@ -259,7 +307,13 @@ class CPodesDriver final : public PlantIntegrator, private SimTK::CPodesSystem {
   const SimTK::MultibodySystem& system_;
   SimTK::CPodes cpodes_;
   double accuracy_, max_step_;
+  bool halve_;
   bool every_step_;
+  double target_ = 0;  ///< the current stop time (NaN before the first after a start)
+  bool halved_ = false;
+  int tiled_ = 0;                                ///< periods in a row of two steps at half a period
+  int probing_ = 0;                              ///< periods left of a whole-period trial
+  long period_steps_ = 0, period_attempts_ = 0;  ///< stats_ when the current period began
   PlantJacobian jacobian_;
   std::vector<int> quaternions_;
   bool quaternions_only_ = false;
@@ -280,11 +334,11 @@ std::unique_ptr<PlantIntegrator> makeSimbodyIntegrator(const SimTK::MultibodySys
 }
 
 std::unique_ptr<PlantIntegrator> makeCPodesDriver(const SimTK::MultibodySystem& system,
-                                                  double accuracy, double max_step, bool every_step,
-                                                  PlantJacobian jacobian,
+                                                  double accuracy, double max_step, bool halve,
+                                                  bool every_step, PlantJacobian jacobian,
                                                   std::vector<int> quaternions) {
-  return std::make_unique<CPodesDriver>(system, accuracy, max_step, every_step, std::move(jacobian),
-                                        std::move(quaternions));
+  return std::make_unique<CPodesDriver>(system, accuracy, max_step, halve, every_step,
+                                        std::move(jacobian), std::move(quaternions));
 }
 
 }  // namespace proprio::detail

@@ -51,9 +51,12 @@ using PlantJacobian = std::function<void(const SimTK::State& s, double* J, int l
 /// `quaternions`: the first q index of each quaternion in the state; when they are the system's
 /// only constraints, the projection normalizes them without realizing the kinematics. The system
 /// must have no event triggers.
+/// `halve`: the largest step is max_step while one step spans a report interval and half of it
+/// while the error control takes shorter steps (so they tile the interval), retried whole every
+/// 20 intervals (PlantConfig::max_step).
 std::unique_ptr<PlantIntegrator> makeCPodesDriver(const SimTK::MultibodySystem& system,
-                                                  double accuracy, double max_step, bool every_step,
-                                                  PlantJacobian jacobian,
+                                                  double accuracy, double max_step, bool halve,
+                                                  bool every_step, PlantJacobian jacobian,
                                                   std::vector<int> quaternions);
 
 }  // namespace proprio::detail

@@ -402,12 +402,12 @@ struct PlantConfig {
   enum class Jacobian { kFiniteDifference, kPlant };
   Jacobian jacobian = Jacobian::kPlant;
   double accuracy = 1e-3;  ///< the integrator's relative error tolerance
-  /// The integrator's largest internal step, s (at most a control period); 0 = auto: half a
-  /// control period with Jacobian::kPlant, a whole one otherwise. With kPlant the half period
-  /// makes the steps tile the period when the error control would take longer ones, so the last
-  /// step before each control instant is not cut short: the Newton matrix keeps its step size and
-  /// is refactorized about half as often (rubber soles 1.23 to 0.71 LU factorizations per period,
-  /// joint friction 1.00 to 0.43; BM_PlantTrials), for a few more steps (docs/plant.md).
+  /// The integrator's largest internal step, s (at most a control period); 0 = auto: with
+  /// Jacobian::kPlant a whole period while one step spans it and half a period while the error
+  /// control takes shorter ones (tried whole again after 20 periods of two steps at the cap), a
+  /// whole period otherwise. At half a period the steps tile the period instead of the last one
+  /// being cut short by the stop at the control instant, so the Newton matrix keeps its step size
+  /// and is refactorized about half as often (docs/plant.md, "Steps that tile the period").
   double max_step = 0.0;
   /// Period-mean sensors: the force/torque sensors, the motor torque readings and the
   /// accelerometer report their mean over the control period that ends at the sample, as an
