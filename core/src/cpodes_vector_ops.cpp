@@ -315,6 +315,7 @@ class Checker {
         }
         results[pass] = valuesOf(&nz);
       }
+      ++out->forward_compared;
       if (sameBits(results[0], results[1])) ++out->forward_identical;
     }
     SimTK::Vector shorter(n_ - 1, -2.5);
@@ -323,7 +324,6 @@ class Checker {
     ++out->forward_cases;
     if (!fastLinearSum(1.0, &ns, 1.0, y_, z_) && !fastScale(2.0, &ns, z_) && !fastAbs(&ns, z_))
       ++out->forwarded;
-    ++out->forward_identical;
     NVectorOpsView other_ops{};
     double other_content = 0.0;
     NVectorView other{&other_content, &other_ops};
@@ -331,7 +331,6 @@ class Checker {
     if (!fastScale(3.0, &other, &other) && !fastLinearSum(1.0, x_, 1.0, &other, z_) &&
         other_content == 0.0)
       ++out->forwarded;
-    ++out->forward_identical;
   }
 
   void *x_, *y_, *z_, *cp_y_, *cp_f_;

@@ -1081,17 +1081,16 @@ void Plant::Impl::build() {
     }
 
   // The period means integrate the readings over the internal steps (Plant::Impl::stepTo).
+  const double max_step = c.max_step > 0.0 ? std::min(c.max_step, period) : period;
   if (c.integrator == PlantConfig::Integrator::kCPodes &&
       c.jacobian == PlantConfig::Jacobian::kPlant) {
     sizeJacobianScratch(state);
     integ = detail::makeCPodesDriver(
-        sb.system, c.accuracy, c.max_step > 0.0 ? std::min(c.max_step, period) : period,
-        c.max_step == 0.0, c.period_mean_sensors,
+        sb.system, c.accuracy, max_step, c.max_step == 0.0, c.period_mean_sensors,
         [this](const SimTK::State& s, double* J, int ld, int ny) { stiffJacobian(s, J, ld, ny); },
         robot.floating_base ? std::vector<int>{sb.base_q} : std::vector<int>{});
   } else {
-    integ = detail::makeSimbodyIntegrator(sb.system, c.integrator, c.accuracy,
-                                          c.max_step > 0.0 ? std::min(c.max_step, period) : period,
+    integ = detail::makeSimbodyIntegrator(sb.system, c.integrator, c.accuracy, max_step,
                                           c.period_mean_sensors);
   }
   integ->initialize(state);

@@ -26,7 +26,8 @@ TEST(CPodesVectorOps, SameBitsAsSimbodyOnCPodesVectors) {
   EXPECT_EQ(c.identical, c.compared);
   EXPECT_EQ(c.forward_cases, 4);  // strided, partly overlapping, mis-sized, foreign
   EXPECT_EQ(c.forwarded, c.forward_cases);
-  EXPECT_EQ(c.forward_identical, c.forward_cases);
+  EXPECT_EQ(c.forward_compared, 2);  // strided, partly overlapping
+  EXPECT_EQ(c.forward_identical, c.forward_compared);
 }
 
 TEST(CPodesVectorOps, SwitchedOffTheLoopsDoNothing) {

@@ -529,7 +529,10 @@ struct CPodesVectorOpsCheck {
   int identical = 0;            ///< of which the next definition, the table and the loop agreed
   int forward_cases = 0;        ///< vectors the loops must refuse
   int forwarded = 0;            ///< of which the loops refused
-  int forward_identical = 0;    ///< of which the forwarded result was the library's
+  /// Of those, the ones whose forwarded result can be compared with the library's (strided and
+  /// partly overlapping; Simbody asserts on a mis-sized vector and cannot take a foreign one).
+  int forward_compared = 0;
+  int forward_identical = 0;  ///< of which the forwarded result was the library's
 };
 /// Runs CPodes on a small linear system and compares, on the vectors it hands its Jacobian
 /// callback, every fast loop's result with Simbody's own (the next definition of the entry point
