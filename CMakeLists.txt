@@ -16,10 +16,18 @@ endif()
 foreach(cfg RELEASE RELWITHDEBINFO MINSIZEREL)
   string(REPLACE "-DNDEBUG" "" CMAKE_CXX_FLAGS_${cfg} "${CMAKE_CXX_FLAGS_${cfg}}")
 endforeach()
-set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O2 -g")
+# Line tables only (-g1): backtraces and profiles keep their files and lines, and the build is
+# about a third faster than with full debug info (-g: 82 s against 53 s for plant.cpp alone, issue
+# 25). -DPROPRIO_DEBUG_INFO=-g brings variables back for a debugger.
+set(PROPRIO_DEBUG_INFO "-g1" CACHE STRING "Debug-info flag of the RelWithDebInfo build")
+set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O2 ${PROPRIO_DEBUG_INFO}")
 
 option(PROPRIO_BUILD_TESTS "Build the tests" ON)
 option(PROPRIO_BUILD_BENCHMARKS "Build the benchmarks" ON)
+# The libraries' sources compiled in a few combined translation units each (CMake's unity build):
+# Simbody's, Eigen's and the JSON/YAML headers are parsed and their templates instantiated once per
+# batch instead of once per file. The tests stay one file per executable.
+option(PROPRIO_UNITY_BUILD "Unity-build the libraries (faster from scratch)" ON)
 
 include(GNUInstallDirs)
 set(CMAKE_INSTALL_RPATH "\$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
@@ -55,6 +63,13 @@ add_subdirectory(solvers)
 add_subdirectory(models)
 add_subdirectory(experiments)
 add_subdirectory(notebooks_cpp)
+if(PROPRIO_UNITY_BUILD)
+  set_target_properties(proprio_core proprio_solvers proprio_experiments
+                        PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 8)
+  # Its two Eigen-heavy files (the estimator, the problem's derivatives) share little: two batches
+  # keep both cores busy while everything else waits for it.
+  set_target_properties(proprio_multicontact PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 2)
+endif()
 
 if(PROPRIO_BUILD_TESTS)
   find_package(GTest REQUIRED)

@@ -1,6 +1,7 @@
 # Sanitized builds, each in its own build folder:
 #   cmake -S . -B build-asan -DPROPRIO_SANITIZE=address,undefined   (gcc or clang; every target)
-#   cmake -S . -B build-fuzz -DCMAKE_CXX_COMPILER=clang++ -DPROPRIO_FUZZ=ON   (tests/fuzz)
+#   cmake -S . -B build-asan -DCMAKE_CXX_COMPILER=clang++ -DPROPRIO_FUZZ=ON   (the same, with the
+#     fuzz harnesses of tests/fuzz: tests/ci/sanitized.sh)
 # Both keep the project's rule on NDEBUG (never defined: Debian's Simbody is built without it).
 set(PROPRIO_SANITIZE "" CACHE STRING "Sanitizers for every target, e.g. address,undefined")
 set(PROPRIO_SANITIZE_OPT_FLAGS "-O1;-g1" CACHE STRING
@@ -12,12 +13,25 @@ if(PROPRIO_FUZZ)
     message(FATAL_ERROR "PROPRIO_FUZZ=ON needs clang (-DCMAKE_CXX_COMPILER=clang++), not "
                         "${CMAKE_CXX_COMPILER_ID}")
   endif()
-  # Every library gets coverage instrumentation; the harness executables add -fsanitize=fuzzer.
+  # The harness executables add -fsanitize=fuzzer; the sources the fuzzers read through get
+  # libFuzzer's coverage instrumentation (proprio_fuzz_instrument below).
   if(PROPRIO_SANITIZE STREQUAL "")
     set(PROPRIO_SANITIZE "address,undefined")
   endif()
-  add_compile_options(-fsanitize=fuzzer-no-link)
 endif()
+
+# proprio_fuzz_instrument(<source>...), in the CMakeLists.txt of the target that compiles them:
+# with PROPRIO_FUZZ, these sources get -fsanitize=fuzzer-no-link (coverage feedback for the
+# fuzzers: edge counters, comparison tracing, indirect calls). Only the readers the harnesses
+# drive and what they call to validate (tests/fuzz/README.md) are instrumented: the comparison
+# tracing is a call per compare, and on the whole tree it made the sanitized suite's simulations
+# several times slower (issue 25). The rest is still built with ASan+UBSan and runs under the
+# fuzzers all the same, without guiding them.
+function(proprio_fuzz_instrument)
+  if(PROPRIO_FUZZ)
+    set_property(SOURCE ${ARGN} APPEND PROPERTY COMPILE_OPTIONS -fsanitize=fuzzer-no-link)
+  endif()
+endfunction()
 
 if(NOT PROPRIO_SANITIZE STREQUAL "")
   # Stop at the first undefined-behaviour report instead of printing and going on, so a ctest

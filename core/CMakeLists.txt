@@ -10,7 +10,11 @@ target_compile_options(proprio_core PRIVATE ${PROPRIO_WARNINGS})
 set_source_files_properties(src/urdf_loader.cpp PROPERTIES COMPILE_OPTIONS
                             "${PROPRIO_SANITIZE_REGEX_FLAGS}")
 # CPodes' vector loops give Simbody's bits only as separate multiplies and adds.
-set_source_files_properties(src/cpodes_vector_ops.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
+set_source_files_properties(src/cpodes_vector_ops.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off
+                            SKIP_UNITY_BUILD_INCLUSION ON)
+# What the URDF and sensor-log fuzzers read through (tests/fuzz).
+proprio_fuzz_instrument(src/urdf_loader.cpp src/mesh_loader.cpp src/convex_hull.cpp
+                        src/robot_model.cpp src/sensor_log.cpp)
 # tinyxml (a dependency of liburdfdom-dev) gives the URDF loader line numbers for its errors.
 target_link_libraries(proprio_core
   PUBLIC Eigen3::Eigen

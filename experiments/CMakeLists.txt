@@ -16,6 +16,8 @@ target_include_directories(proprio_experiments
   PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
          $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_compile_options(proprio_experiments PRIVATE ${PROPRIO_WARNINGS})
+# What the scenario fuzzer reads through (tests/fuzz).
+proprio_fuzz_instrument(src/scenario.cpp)
 target_compile_definitions(proprio_experiments PRIVATE PROPRIO_MODELS_DIR="${PROPRIO_MODELS_DIR}")
 target_link_libraries(proprio_experiments PUBLIC proprio::core proprio::multicontact proprio::solvers
   PRIVATE yaml-cpp nlohmann_json::nlohmann_json)

@@ -1,6 +1,9 @@
-include(GoogleTest)
-# One test executable per test file: tests/<part>/test_<name>.cpp -> proprio_test_<part>_<name>.
+include(proprio_gtest_suites)
+# One test executable per test file: tests/<part>/test_<name>.cpp -> proprio_test_<part>_<name>;
+# one ctest test per GoogleTest suite (cmake/proprio_gtest_suites.cmake).
 file(GLOB PROPRIO_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/test_*.cpp)
+# support/test_support.cpp is the helpers' source, not a test file.
+list(FILTER PROPRIO_TEST_SOURCES EXCLUDE REGEX "/support/[^/]*$")
 file(GLOB PROPRIO_TEST_SUPPORT CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/support/*.cpp)
 add_library(proprio_test_support STATIC ${PROPRIO_TEST_SUPPORT})
 target_include_directories(proprio_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
@@ -22,7 +25,7 @@ foreach(src ${PROPRIO_TEST_SOURCES})
   target_link_libraries(${exe} PRIVATE proprio_test_support proprio_experiments proprio_solvers
                                        GTest::gtest_main)
   add_dependencies(${exe} proprio)
-  gtest_discover_tests(${exe} DISCOVERY_TIMEOUT 120 PROPERTIES TIMEOUT 900)
+  proprio_add_gtest_suites(${exe} TIMEOUT 900)
 endforeach()
 target_compile_definitions(proprio_test_models_generator PRIVATE PROPRIO_MODEL_GENERATOR="$<TARGET_FILE:proprio_model_generator>")
 add_dependencies(proprio_test_models_generator proprio_model_generator)
@@ -60,7 +63,9 @@ target_compile_options(proprio_soak_observer PRIVATE ${PROPRIO_WARNINGS})
 target_link_libraries(proprio_soak_observer PRIVATE proprio_test_support proprio_experiments
                                             GTest::gtest_main)
 add_test(NAME soak.observer_one_hour COMMAND proprio_soak_observer)
-set_tests_properties(soak.observer_one_hour PROPERTIES LABELS soak TIMEOUT 1800)
+# COST: ctest starts it first, so on a fresh clone (no timings of an earlier run) it does not run
+# alone at the end while the other core idles.
+set_tests_properties(soak.observer_one_hour PROPERTIES LABELS soak TIMEOUT 1800 COST 10000)
 # A sanitized build (tests/ci/sanitized.sh) runs a shorter soak, labelled `soak_short`, through
 # the environment variable the soak reads; empty (every other build) keeps the full hour.
 set(PROPRIO_SOAK_SECONDS "" CACHE STRING "Simulated seconds of the soak (empty: 3600)")

@@ -1,20 +1,21 @@
 #!/usr/bin/env bash
-# CI: builds the libFuzzer harnesses of tests/fuzz (clang 14, -fsanitize=fuzzer,address,undefined)
-# in their own build folder and runs each for a bounded number of inputs, starting from seed
-# corpora made of the repository's own files (its URDFs, the scenario YAMLs, the fixture URDF, a
-# short sensors.csv that the main build's `proprio run` writes here). Nothing generated is
+# CI: runs the three libFuzzer harnesses of tests/fuzz for a bounded number of inputs each,
+# starting from seed corpora made of the repository's own files (its URDFs, the scenario YAMLs,
+# the fixture URDF, a short sensors.csv that `proprio run` writes here). Nothing generated is
 # committed. Fails on the first crash; the crashing input is left in $BUILD/fuzz-artifacts/ and
 # belongs in tests/fuzz/regressions/<harness>/ with its fix.
 #
-# Needs the main build (./build) for `proprio`. Env: PROPRIO_FUZZ_BUILD_DIR (build-fuzz),
-# PROPRIO_FUZZ_RUNS_<harness> (inputs per harness). Measured on the shared 2-core machine (load
-# ~15): urdf 238, scenario 142, sensor_log 105 inputs/s, so the defaults take about 4 min there
-# and well under that on an idle CI machine. 2026-12-18 at load 7-8: the build from scratch (no
-# ccache hits) 1230 s, the three runs together 44 s (20000 + 10000 + 8000 inputs, 0 crashes).
+# The harnesses come from the sanitized build (tests/ci/sanitized.sh: clang 14, ASan+UBSan,
+# -fsanitize=fuzzer-no-link on the libraries, the harnesses linked with -fsanitize=fuzzer), which
+# CI runs just before: this script configures the same folder the same way, so after
+# sanitized.sh the build below has nothing to do, and alone it builds only the harnesses.
+#
+# Env: PROPRIO_FUZZ_BUILD_DIR (build-asan, sanitized.sh's PROPRIO_ASAN_BUILD_DIR),
+# PROPRIO_FUZZ_RUNS_<harness> (inputs per harness). The runs: urdf 20000, scenario 10000,
+# sensor_log 8000 inputs, about 40 s on an idle 2-core machine (the three at once).
 set -euo pipefail
 cd "$(dirname "$0")/../.."
-BUILD=${PROPRIO_FUZZ_BUILD_DIR:-build-fuzz}
-MAIN_BUILD=${PROPRIO_BUILD_DIR:-build}
+BUILD=${PROPRIO_FUZZ_BUILD_DIR:-${PROPRIO_ASAN_BUILD_DIR:-build-asan}}
 declare -A RUNS=(
   [urdf]=${PROPRIO_FUZZ_RUNS_urdf:-20000}
   [scenario]=${PROPRIO_FUZZ_RUNS_scenario:-10000}
@@ -24,8 +25,10 @@ HARNESSES=(urdf scenario sensor_log)
 
 start=$(date +%s)
 cmake -S . -B "$BUILD" -DCMAKE_CXX_COMPILER=clang++ -DPROPRIO_FUZZ=ON \
-  -DCMAKE_BUILD_TYPE=RelWithDebInfo -DPROPRIO_BUILD_BENCHMARKS=OFF > /dev/null
-cmake --build "$BUILD" -j"$(nproc)" --target "${HARNESSES[@]/#/proprio_fuzz_}"
+  -DPROPRIO_SANITIZE=address,undefined -DPROPRIO_SANITIZE_OPT_FLAGS='-O2;-g1' \
+  -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  -DPROPRIO_BUILD_BENCHMARKS=OFF > /dev/null
+cmake --build "$BUILD" -j"$(nproc)" --target "${HARNESSES[@]/#/proprio_fuzz_}" proprio
 echo "fuzz: harnesses built in $(( $(date +%s) - start )) s"
 
 # Seed corpora, fresh each run.
@@ -37,7 +40,7 @@ for h in "${HARNESSES[@]}"; do
 done
 cp models/proprio_humanoid/urdf/*.urdf tests/fuzz/fixtures/urdf/*.urdf "$CORPUS/urdf/"
 cp experiments/*.yaml tests/fuzz/fixtures/*.yaml "$CORPUS/scenario/"
-"$MAIN_BUILD/experiments/proprio" run tests/fuzz/fixtures/short_stand.yaml \
+"$BUILD/experiments/proprio" run tests/fuzz/fixtures/short_stand.yaml \
   --out "$BUILD/fuzz-seed-run" > /dev/null
 head -n 12 "$BUILD/fuzz-seed-run/sensors.csv" > "$CORPUS/sensor_log/sensors_head.csv"
 cp "$BUILD/fuzz-seed-run/sensors.csv" "$CORPUS/sensor_log/sensors.csv"

@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -169,17 +170,15 @@ TEST(MeshQuery, RandomLinesMatchBruteForce) {
     for (const auto& t : m.triangles)
       for (int e = 0; e < 3; ++e) {
         const Eigen::Vector3d a = m.vertices[t[e]], b = m.vertices[t[(e + 1) % 3]];
-        // The distance to the line is convex along the edge: ternary search.
-        const auto dist = [&](double s) {
-          const Eigen::Vector3d w = a + (b - a) * s - p;
-          return (w - w.dot(d) * d).norm();
-        };
-        double lo = 0.0, hi = 1.0;
-        for (int it = 0; it < 60; ++it) {
-          const double m1 = lo + (hi - lo) / 3, m2 = hi - (hi - lo) / 3;
-          (dist(m1) < dist(m2) ? hi : lo) = dist(m1) < dist(m2) ? m2 : m1;
-        }
-        best = std::min(best, dist(0.5 * (lo + hi)));
+        // Along the edge, the offset from the line is affine in the edge parameter once projected
+        // on the plane normal to d, so the distance is that of the origin to a segment in the
+        // plane: closed form (a ternary search here took 145 s under ASan, issue 25).
+        const Eigen::Vector3d wa = (a - p) - (a - p).dot(d) * d;
+        const Eigen::Vector3d wb = (b - p) - (b - p).dot(d) * d;
+        const Eigen::Vector3d e_ab = wb - wa;
+        const double len2 = e_ab.squaredNorm();
+        const double s = len2 > 0.0 ? std::clamp(-wa.dot(e_ab) / len2, 0.0, 1.0) : 0.0;
+        best = std::min(best, (wa + s * e_ab).norm());
       }
     EXPECT_NEAR(near.distance, best, 1e-6) << "line " << i;
     const Eigen::Vector3d w = near.p_mesh - near.p_line;

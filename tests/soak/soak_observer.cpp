@@ -19,6 +19,18 @@
 #include <string>
 #include <vector>
 
+// gcc defines __SANITIZE_ADDRESS__ under -fsanitize=address; clang 14 answers __has_feature.
+#if defined(__SANITIZE_ADDRESS__)
+#define PROPRIO_SOAK_UNDER_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define PROPRIO_SOAK_UNDER_ASAN 1
+#endif
+#endif
+#ifndef PROPRIO_SOAK_UNDER_ASAN
+#define PROPRIO_SOAK_UNDER_ASAN 0
+#endif
+
 #include "proprio/core/observer.h"
 #include "proprio/core/plant.h"
 #include "proprio/core/urdf_loader.h"
@@ -162,7 +174,7 @@ TEST(Soak, OneHourOfPushesWithRealisticSensors) {
 
   EXPECT_EQ(nan_samples, 0);
   ASSERT_GT(hwm_after_first_minute, 0);
-#if defined(__SANITIZE_ADDRESS__)
+#if PROPRIO_SOAK_UNDER_ASAN
   // Under AddressSanitizer freed blocks wait in its quarantine (256 MB) and the peak RSS grows by
   // design (23 MB over 600 s measured); LeakSanitizer's check at exit stands in for the bound.
   std::printf("RSS bound not checked under AddressSanitizer (LeakSanitizer checks at exit)\n");
