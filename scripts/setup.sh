@@ -14,7 +14,7 @@ cd "$(dirname "$0")/.."
 
 # What the libraries and `proprio` build and run with.
 PACKAGES=(
-  build-essential cmake pkg-config git
+  build-essential cmake ninja-build pkg-config git
   libsimbody-dev libeigen3-dev libfcl-dev coinor-libipopt-dev libassimp-dev
   liburdfdom-dev libqhull-dev libtinyxml-dev libyaml-cpp-dev nlohmann-json3-dev libcli11-dev
   libspdlog-dev libceres-dev libgtest-dev libgmock-dev libbenchmark-dev
@@ -46,7 +46,12 @@ fi
 t1=$SECONDS
 
 BUILD_DIR=${PROPRIO_BUILD_DIR:-build}
-cmake -S . -B "$BUILD_DIR" -DCMAKE_BUILD_TYPE=RelWithDebInfo > /dev/null
+# Ninja for a new build folder: it compiles a target's sources while the libraries it links are
+# still being built, where make waits for each library in turn. A folder configured before keeps
+# its generator.
+GENERATOR=()
+[ -f "$BUILD_DIR/CMakeCache.txt" ] || GENERATOR=(-G Ninja)
+cmake -S . -B "$BUILD_DIR" "${GENERATOR[@]}" -DCMAKE_BUILD_TYPE=RelWithDebInfo > /dev/null
 t2=$SECONDS
 if [ ${#TARGETS[@]} -gt 0 ]; then
   cmake --build "$BUILD_DIR" -j"$(nproc)" --target "${TARGETS[@]}"

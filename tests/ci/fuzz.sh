@@ -24,7 +24,10 @@ declare -A RUNS=(
 HARNESSES=(urdf scenario sensor_log)
 
 start=$(date +%s)
-cmake -S . -B "$BUILD" -DCMAKE_CXX_COMPILER=clang++ -DPROPRIO_FUZZ=ON \
+# Ninja for a new folder (as scripts/setup.sh); one configured before keeps its generator.
+GENERATOR=()
+[ -f "$BUILD/CMakeCache.txt" ] || GENERATOR=(-G Ninja)
+cmake -S . -B "$BUILD" "${GENERATOR[@]}" -DCMAKE_CXX_COMPILER=clang++ -DPROPRIO_FUZZ=ON \
   -DPROPRIO_SANITIZE=address,undefined -DPROPRIO_SANITIZE_OPT_FLAGS='-O2;-g1' \
   -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DPROPRIO_BUILD_BENCHMARKS=OFF > /dev/null

@@ -16,7 +16,10 @@ cd "$(dirname "$0")/../.."
 BUILD=${PROPRIO_TSAN_BUILD_DIR:-build-tsan}
 
 start=$(date +%s)
-cmake -S . -B "$BUILD" -DPROPRIO_SANITIZE=thread -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+# Ninja for a new folder (as scripts/setup.sh); one configured before keeps its generator.
+GENERATOR=()
+[ -f "$BUILD/CMakeCache.txt" ] || GENERATOR=(-G Ninja)
+cmake -S . -B "$BUILD" "${GENERATOR[@]}" -DPROPRIO_SANITIZE=thread -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DPROPRIO_BUILD_BENCHMARKS=OFF > /dev/null
 cmake --build "$BUILD" -j"$(nproc)" --target proprio_test_core_observer_threads \
   proprio_test_experiments_sweep
