@@ -41,7 +41,7 @@ add_test(NAME install.find_package_and_link
   COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
           -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/install_check
           -DURDF=${PROPRIO_MODELS_DIR}/proprio_humanoid/urdf/proprio_humanoid.urdf
-          -DSANITIZE=${PROPRIO_SANITIZE}
+          -DSANITIZE=${PROPRIO_SANITIZE} -DCXX_COMPILER=${CMAKE_CXX_COMPILER}
           -P ${CMAKE_CURRENT_SOURCE_DIR}/install/check_install.cmake)
 set_tests_properties(install.find_package_and_link PROPERTIES TIMEOUT 600)
 

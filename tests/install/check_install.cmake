@@ -7,10 +7,13 @@ execute_process(COMMAND ${CMAKE_COMMAND} --install ${BUILD_DIR} --prefix ${prefi
 if(NOT rc EQUAL 0)
   message(FATAL_ERROR "cmake --install failed: ${rc}")
 endif()
-# A sanitized build's libraries need the consumer linked with the same runtime.
-set(flags "")
+# A sanitized build's libraries need the consumer linked with the same runtime, and built by the
+# same compiler: Eigen's inline allocation functions differ between gcc and clang under ASan (gcc
+# defines __SANITIZE_ADDRESS__, which turns off Eigen's malloc-is-aligned path), and a consumer's
+# copy of one, preempting the library's, freed a block the other had offset (issue 25).
+set(flags -DCMAKE_CXX_COMPILER=${CXX_COMPILER})
 if(SANITIZE)
-  set(flags -DCMAKE_CXX_FLAGS=-fsanitize=${SANITIZE})
+  list(APPEND flags -DCMAKE_CXX_FLAGS=-fsanitize=${SANITIZE})
 endif()
 execute_process(COMMAND ${CMAKE_COMMAND} -S ${SOURCE_DIR}/tests/install/consumer -B ${WORK_DIR}/build
                         -DCMAKE_PREFIX_PATH=${prefix} ${flags}
