@@ -69,6 +69,11 @@ if(PROPRIO_UNITY_BUILD)
   # Its two Eigen-heavy files (the estimator, the problem's derivatives) share little: two batches
   # keep both cores busy while everything else waits for it.
   set_target_properties(proprio_multicontact PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 2)
+  # gcc takes a unity batch's included .cpp files for headers and warns that a class of one uses
+  # a type from its anonymous namespace (-Wsubobject-linkage); each file is still included once.
+  foreach(lib proprio_core proprio_multicontact proprio_solvers proprio_experiments)
+    target_compile_options(${lib} PRIVATE $<$<CXX_COMPILER_ID:GNU>:-Wno-subobject-linkage>)
+  endforeach()
 endif()
 
 if(PROPRIO_BUILD_TESTS)

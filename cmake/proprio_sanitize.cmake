@@ -7,6 +7,9 @@ set(PROPRIO_SANITIZE "" CACHE STRING "Sanitizers for every target, e.g. address,
 set(PROPRIO_SANITIZE_OPT_FLAGS "-O1;-g1" CACHE STRING
     "Optimization and debug flags of sanitized builds (after the build type's)")
 option(PROPRIO_FUZZ "Build the libFuzzer harnesses of tests/fuzz (needs clang)" OFF)
+set(PROPRIO_FUZZ_COVERAGE "all" CACHE STRING
+    "With PROPRIO_FUZZ: libFuzzer's coverage instrumentation on every target (all) or only on the readers the harnesses drive (readers)")
+set_property(CACHE PROPRIO_FUZZ_COVERAGE PROPERTY STRINGS all readers)
 
 if(PROPRIO_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
@@ -18,6 +21,11 @@ if(PROPRIO_FUZZ)
   if(PROPRIO_SANITIZE STREQUAL "")
     set(PROPRIO_SANITIZE "address,undefined")
   endif()
+  if(PROPRIO_FUZZ_COVERAGE STREQUAL "all")
+    add_compile_options(-fsanitize=fuzzer-no-link)
+  elseif(NOT PROPRIO_FUZZ_COVERAGE STREQUAL "readers")
+    message(FATAL_ERROR "PROPRIO_FUZZ_COVERAGE must be 'all' or 'readers', not '${PROPRIO_FUZZ_COVERAGE}'")
+  endif()
 endif()
 
 # proprio_fuzz_instrument(<source>...), in the CMakeLists.txt of the target that compiles them:
@@ -28,7 +36,7 @@ endif()
 # several times slower (issue 25). The rest is still built with ASan+UBSan and runs under the
 # fuzzers all the same, without guiding them.
 function(proprio_fuzz_instrument)
-  if(PROPRIO_FUZZ)
+  if(PROPRIO_FUZZ AND PROPRIO_FUZZ_COVERAGE STREQUAL "readers")
     set_property(SOURCE ${ARGN} APPEND PROPERTY COMPILE_OPTIONS -fsanitize=fuzzer-no-link)
   endif()
 endfunction()

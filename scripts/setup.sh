@@ -12,12 +12,14 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-# What the libraries and `proprio` build and run with.
+# What the libraries and `proprio` build and run with (libjs-three: `proprio run` inlines three.js
+# into view.html).
 PACKAGES=(
   build-essential cmake ninja-build pkg-config git
   libsimbody-dev libeigen3-dev libfcl-dev coinor-libipopt-dev libassimp-dev
   liburdfdom-dev libqhull-dev libtinyxml-dev libyaml-cpp-dev nlohmann-json3-dev libcli11-dev
   libspdlog-dev libceres-dev libgtest-dev libgmock-dev libbenchmark-dev
+  libjs-three
 )
 # What the tests and CI add: the formatting check, a local Slurm, the viewer's browser test, and
 # clang for the sanitized and fuzz builds (GoogleTest above: the build is configured with its
@@ -25,7 +27,7 @@ PACKAGES=(
 TEST_PACKAGES=(
   clang-format
   slurm-wlm munge
-  libjs-three chromium
+  chromium
   clang libclang-rt-14-dev
 )
 TARGETS=("$@")
