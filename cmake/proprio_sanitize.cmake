@@ -7,8 +7,8 @@ set(PROPRIO_SANITIZE "" CACHE STRING "Sanitizers for every target, e.g. address,
 set(PROPRIO_SANITIZE_OPT_FLAGS "-O1;-g1" CACHE STRING
     "Optimization and debug flags of sanitized builds (after the build type's)")
 option(PROPRIO_FUZZ "Build the libFuzzer harnesses of tests/fuzz (needs clang)" OFF)
-set(PROPRIO_FUZZ_COVERAGE "all" CACHE STRING
-    "With PROPRIO_FUZZ: libFuzzer's coverage instrumentation on every target (all) or only on the readers the harnesses drive (readers)")
+set(PROPRIO_FUZZ_COVERAGE "readers" CACHE STRING
+    "With PROPRIO_FUZZ: libFuzzer's coverage instrumentation on the readers the harnesses drive (readers) or on every target (all)")
 set_property(CACHE PROPRIO_FUZZ_COVERAGE PROPERTY STRINGS all readers)
 
 if(PROPRIO_FUZZ)
@@ -16,8 +16,8 @@ if(PROPRIO_FUZZ)
     message(FATAL_ERROR "PROPRIO_FUZZ=ON needs clang (-DCMAKE_CXX_COMPILER=clang++), not "
                         "${CMAKE_CXX_COMPILER_ID}")
   endif()
-  # The harness executables add -fsanitize=fuzzer; the sources the fuzzers read through get
-  # libFuzzer's coverage instrumentation (proprio_fuzz_instrument below).
+  # The harness executables add -fsanitize=fuzzer; the sources the fuzzers read through (or every
+  # target: PROPRIO_FUZZ_COVERAGE) get libFuzzer's coverage instrumentation.
   if(PROPRIO_SANITIZE STREQUAL "")
     set(PROPRIO_SANITIZE "address,undefined")
   endif()
@@ -29,12 +29,13 @@ if(PROPRIO_FUZZ)
 endif()
 
 # proprio_fuzz_instrument(<source>...), in the CMakeLists.txt of the target that compiles them:
-# with PROPRIO_FUZZ, these sources get -fsanitize=fuzzer-no-link (coverage feedback for the
-# fuzzers: edge counters, comparison tracing, indirect calls). Only the readers the harnesses
-# drive and what they call to validate (tests/fuzz/README.md) are instrumented: the comparison
-# tracing is a call per compare, and on the whole tree it made the sanitized suite's simulations
-# several times slower (issue 25). The rest is still built with ASan+UBSan and runs under the
-# fuzzers all the same, without guiding them.
+# with PROPRIO_FUZZ and PROPRIO_FUZZ_COVERAGE=readers (the default), these sources get
+# -fsanitize=fuzzer-no-link (coverage feedback for the fuzzers: edge counters, comparison tracing,
+# indirect calls): the readers the harnesses drive and what they call to validate
+# (tests/fuzz/README.md). The rest is still built with ASan+UBSan and runs under the fuzzers all
+# the same, without guiding them. PROPRIO_FUZZ_COVERAGE=all instruments every target, for a long
+# fuzzing campaign: the comparison tracing is a call per compare, and it made the sanitized suite
+# 1.47x slower (issue 25: the sum of the suites' times, both at -O2).
 function(proprio_fuzz_instrument)
   if(PROPRIO_FUZZ AND PROPRIO_FUZZ_COVERAGE STREQUAL "readers")
     set_property(SOURCE ${ARGN} APPEND PROPERTY COMPILE_OPTIONS -fsanitize=fuzzer-no-link)
@@ -44,8 +45,9 @@ endfunction()
 if(NOT PROPRIO_SANITIZE STREQUAL "")
   # Stop at the first undefined-behaviour report instead of printing and going on, so a ctest
   # fails on it; keep frames for readable stacks.
-  # -O1 and line tables only (-g1): the usual sanitizer trade between compile time, run time and
-  # readable stacks; they come after CMAKE_CXX_FLAGS_<CONFIG>'s -O2 -g and so win.
+  # PROPRIO_SANITIZE_OPT_FLAGS (-O1 -g1 by default; tests/ci/sanitized.sh passes -O2 -g1 to clang)
+  # come after CMAKE_CXX_FLAGS_<CONFIG>'s and so win: the usual sanitizer trade between compile
+  # time, run time and readable stacks.
   add_compile_options(-fsanitize=${PROPRIO_SANITIZE} -fno-sanitize-recover=all
                       -fno-omit-frame-pointer ${PROPRIO_SANITIZE_OPT_FLAGS})
   add_link_options(-fsanitize=${PROPRIO_SANITIZE})
