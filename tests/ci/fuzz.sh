@@ -24,13 +24,9 @@ declare -A RUNS=(
 HARNESSES=(urdf scenario sensor_log)
 
 start=$(date +%s)
-# Ninja for a new folder (as scripts/setup.sh); one configured before keeps its generator.
-GENERATOR=()
-[ -f "$BUILD/CMakeCache.txt" ] || GENERATOR=(-G Ninja)
-cmake -S . -B "$BUILD" "${GENERATOR[@]}" -DCMAKE_CXX_COMPILER=clang++ -DPROPRIO_FUZZ=ON \
-  -DPROPRIO_SANITIZE=address,undefined -DPROPRIO_SANITIZE_OPT_FLAGS='-O2;-g1' \
-  -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DPROPRIO_BUILD_BENCHMARKS=OFF > /dev/null
+# shellcheck source=tests/ci/asan_configure.sh
+source tests/ci/asan_configure.sh
+asan_configure "$BUILD"
 cmake --build "$BUILD" -j"$(nproc)" --target "${HARNESSES[@]/#/proprio_fuzz_}" proprio
 echo "fuzz: harnesses built in $(( $(date +%s) - start )) s"
 

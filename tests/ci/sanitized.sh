@@ -25,13 +25,9 @@ SUPP=$PWD/tests/sanitizers
 SOAK_SECONDS=${PROPRIO_ASAN_SOAK_SECONDS:-180}
 
 start=$(date +%s)
-# Ninja for a new folder (as scripts/setup.sh); one configured before keeps its generator.
-GENERATOR=()
-[ -f "$BUILD/CMakeCache.txt" ] || GENERATOR=(-G Ninja)
-cmake -S . -B "$BUILD" "${GENERATOR[@]}" -DCMAKE_CXX_COMPILER=clang++ -DPROPRIO_FUZZ=ON \
-  -DPROPRIO_SANITIZE=address,undefined -DPROPRIO_SANITIZE_OPT_FLAGS='-O2;-g1' \
-  -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DPROPRIO_BUILD_BENCHMARKS=OFF -DPROPRIO_SOAK_SECONDS="$SOAK_SECONDS" > /dev/null
+# shellcheck source=tests/ci/asan_configure.sh
+source tests/ci/asan_configure.sh
+asan_configure "$BUILD" -DPROPRIO_SOAK_SECONDS="$SOAK_SECONDS"
 cmake --build "$BUILD" -j"$(nproc)"
 built=$(date +%s)
 echo "sanitized: build $(( built - start )) s"
